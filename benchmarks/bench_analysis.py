@@ -13,10 +13,10 @@ import pytest
 from pytest_benchmark.fixture import BenchmarkFixture
 
 from al5d_fw.analysis.accuracy import AccuracySweep
-from al5d_fw.analysis.config import KinematicsConfig
 from al5d_fw.analysis.kinematic_np import VectorKinematics
 from al5d_fw.analysis.sweep import CHUNK, DEFAULT_GRID
 from al5d_fw.firmware.common import JOINT_RANGES_CD
+from al5d_fw.firmware.fixed_point import KinematicsConfig
 
 BENCH_POSES = 1_000_000
 RNG = np.random.default_rng(1756)

@@ -11,16 +11,17 @@ import pytest
 from pytest_benchmark.fixture import BenchmarkFixture
 
 from al5d_fw.firmware.common import START_JOINTS, JointAngles, Pose
-from al5d_fw.firmware.kinematic import MathProfile, forward_kinematics, inverse_kinematics
+from al5d_fw.firmware.fixed_point import KinematicsConfig, Routines, port_routines
+from al5d_fw.firmware.kinematic import forward_kinematics, inverse_kinematics
 from al5d_fw.firmware.pwm import joint_matches
 
 POSE = Pose(250, 50, 100, 0, 0, 20)
 JOINTS = JointAngles(1130, -9372, 13182, -3810, 0, 20)
-PROFILES = [MathProfile(), MathProfile(sine="cmsis-linear", atan="nolerp")]
+PROFILES = [port_routines(), port_routines(KinematicsConfig(sine="cmsis-linear", atan="nolerp"))]
 
 
 @pytest.mark.parametrize("profile", PROFILES, ids=["cubic-lerp", "linear-nolerp"])
-def test_inverse_kinematics_scalar(benchmark: BenchmarkFixture, profile: MathProfile) -> None:
+def test_inverse_kinematics_scalar(benchmark: BenchmarkFixture, profile: Routines) -> None:
     assert benchmark(inverse_kinematics, POSE, 0, profile) == inverse_kinematics(POSE, 0, profile)
 
 
@@ -30,7 +31,7 @@ def test_inverse_kinematics_unreachable(benchmark: BenchmarkFixture) -> None:
 
 
 @pytest.mark.parametrize("profile", PROFILES, ids=["cubic-lerp", "linear-nolerp"])
-def test_forward_kinematics_scalar(benchmark: BenchmarkFixture, profile: MathProfile) -> None:
+def test_forward_kinematics_scalar(benchmark: BenchmarkFixture, profile: Routines) -> None:
     assert benchmark(forward_kinematics, JOINTS, profile).x == 250
 
 

@@ -22,6 +22,10 @@ Example::
 - :meth:`Board.reset` is the reset pin: peripherals to their reset values and the whole
   start-up again; a RESET message (ID 45) does the same from the firmware (NVIC_SystemReset).
   Virtual time goes on; host bytes already on the line keep arriving.
+- The kinematics are the configuration's (``config.math``): the port, or the user's C in a
+  child process (al5d_fw.user_c), which the board starts and :meth:`Board.close` ends (the
+  board is a context manager). A failure of the user's C (a crash, an endless loop) ends
+  the run: :class:`~al5d_fw.user_c.runtime.UserCodeError` with the routine and the cycle.
 """
 
 from __future__ import annotations
@@ -29,7 +33,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import NoReturn
+from types import TracebackType
+from typing import NoReturn, Self
 
 from al5d_fw.clock import Clock, Event
 from al5d_fw.firmware.common import JointAngles, Pose, SharedState
@@ -51,6 +56,7 @@ from al5d_fw.mcu.uart import LSR_TEMT, host_cycle
 from al5d_fw.protocol import DEFAULT_PROFILE, Decoded, Message, PacketReceiver, WireProfile, frame
 from al5d_fw.rtos.kernel import Kernel
 from al5d_fw.rtos.trace import TraceSink
+from al5d_fw.user_c.runtime import UserCodeError, open_kinematics
 
 CYCLES_PER_MS = 100_000
 """CPU cycles per millisecond (100 MHz); also one FreeRTOS tick."""
@@ -90,9 +96,11 @@ def _nvic_system_reset() -> NoReturn:
 
 
 class Board:
-    """One emulated board. ``profile``: the wire rules; ``config``: the firmware decisions;
-    ``trace``: an optional sink for the kernel's events; ``fast_forward``: the kernel counts
-    inert ticks in batches (the same events as stepping every tick, faster)."""
+    """One emulated board. ``profile``: the wire rules; ``config``: the firmware decisions
+    and its fixed-point configuration; ``trace``: an optional sink for the kernel's events;
+    ``fast_forward``: the kernel counts inert ticks in batches (the same events as stepping
+    every tick, faster). A configuration with C sources is compiled and started here
+    (BuildError, ConfigError or UserCodeError if that fails)."""
 
     def __init__(
         self,
@@ -116,7 +124,28 @@ class Board:
         self._observers: list[BoardObserver] = []
         self._host_receiver = PacketReceiver(profile)
         self._irq_event: Event | None = None
-        self.kernel, self.firmware = self._boot()
+        self._failure: UserCodeError | None = None
+        self.kinematics = open_kinematics(config.math)
+        try:
+            self.kernel, self.firmware = self._boot()
+        except BaseException:
+            self.kinematics.close()
+            raise
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """End what the board holds outside this process: the user's C child process."""
+        self.kinematics.close()
 
     # ------------------------------------------------------------ assembly
 
@@ -130,7 +159,7 @@ class Board:
             setup_timer_interrupt=self._setup_systick,
         )
         hardware = Hardware(self.pwm, self.uart, self.gpio, _nvic_system_reset)
-        return kernel, main(kernel, hardware, self.config, self.profile)
+        return kernel, main(kernel, hardware, self.config, self.profile, self.kinematics)
 
     def _restart(self, cause: str) -> None:
         """System reset: the kernel stops, every peripheral resets, start-up runs again."""
@@ -145,6 +174,7 @@ class Board:
         event = BoardReset(self.clock.now, cause)
         self.resets.append(event)
         self._notify(event)
+        self.kinematics.reset()
         self.kernel, self.firmware = self._boot()
 
     def _setup_systick(self) -> None:
@@ -204,7 +234,13 @@ class Board:
 
     def reset(self) -> None:
         """Press the reset pin now."""
-        self._restart("reset pin")
+        if self._failure is not None:
+            raise self._failure
+        try:
+            self._restart("reset pin")
+        except UserCodeError as error:
+            self._failure = error.at(self.clock.now)
+            raise
 
     def send(self, data: bytes | Iterable[int], at: int | None = None) -> None:
         """Host bytes on the RX line back to back from cycle ``at`` (default: now).
@@ -219,15 +255,24 @@ class Board:
         self.send(frame(message, self.profile), at)
 
     def run_until(self, cycle: int) -> None:
-        """Run until virtual time ``cycle`` (events at ``cycle`` itself have not run)."""
+        """Run until virtual time ``cycle`` (events at ``cycle`` itself have not run).
+
+        UserCodeError (with the cycle of the call) when the user's C fails; the board then
+        stays stopped: every later call raises the same error."""
         host_cycle(cycle, "Board.run_until")
-        while True:
-            try:
-                self.kernel.run_until(cycle)
-            except SystemResetRequestError:
-                self._restart("RESET message")
-            else:
-                return
+        if self._failure is not None:
+            raise self._failure
+        try:
+            while True:
+                try:
+                    self.kernel.run_until(cycle)
+                except SystemResetRequestError:
+                    self._restart("RESET message")
+                else:
+                    return
+        except UserCodeError as error:
+            self._failure = error.at(self.clock.now)
+            raise
 
     def run_for(self, cycles: int) -> None:
         """Run ``cycles`` more CPU cycles of virtual time."""

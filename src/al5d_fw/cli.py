@@ -173,15 +173,19 @@ def _add_plot(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pathlib import Path
 
+    from al5d_fw.user_c.options import add_c_arguments
+
     def run(args: argparse.Namespace) -> int:
         import time
 
         from al5d_fw.mcu.clocking import CCLK_HZ
         from al5d_fw.scenario import DEMO_SCENARIO, ScenarioError, load_scenario, run_scenario
+        from al5d_fw.user_c.options import math_from_args
 
         try:
             scenario = load_scenario(DEMO_SCENARIO if args.scenario is None else args.scenario)
             scenario = scenario.with_fixmath(args.fixmath_profile, args.atan_profile)
+            scenario = scenario.with_math(math_from_args(args, scenario.config.math))
             started = time.perf_counter()
             summary = run_scenario(
                 scenario, args.trace, verbose=args.verbose, progress=not args.quiet
@@ -218,16 +222,22 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="atan2 profile of the kinematics (default: the scenario's, else lerp)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    add_c_arguments(p)
     p.set_defaults(handler=run)
 
 
 def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pathlib import Path
 
-    def bless(args: argparse.Namespace) -> int:
-        from al5d_fw.scenario import ScenarioError
-        from al5d_fw.scenario.bless import bless as bless_one
+    from al5d_fw.user_c.options import add_c_arguments
 
+    def bless(args: argparse.Namespace) -> int:
+        from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG
+        from al5d_fw.scenario import load_scenario
+        from al5d_fw.scenario.bless import bless as bless_one
+        from al5d_fw.user_c.options import math_from_args
+
+        overrides = args.config or args.c_sources or args.cflags
         found = sorted(Path("golden").glob("*.toml")) if args.all else []
         paths = list(dict.fromkeys([*args.scenarios, *found]))
         if not paths:
@@ -237,9 +247,13 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         status = 0
         for path in paths:
             try:
-                result = bless_one(path)
-            except ScenarioError as error:
-                print(f"al5d-fw bless: {error}", file=sys.stderr)
+                math = None
+                if overrides:
+                    base = load_scenario(path).config.math if path.is_file() else DEFAULT_CONFIG
+                    math = math_from_args(args, base)
+                result = bless_one(path, math)
+            except ValueError as error:  # ScenarioError, ConfigError, BuildError
+                print(f"al5d-fw bless: {_one_line(error)}", file=sys.stderr)
                 status = 2
             except OSError as error:
                 print(f"al5d-fw bless: {_os_error_text(error)}", file=sys.stderr)
@@ -253,11 +267,14 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument(
         "--all", action="store_true", help="also every golden/*.toml under the current directory"
     )
+    add_c_arguments(p)
     p.set_defaults(handler=bless)
 
 
 def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pathlib import Path
+
+    from al5d_fw.user_c.options import add_c_arguments
 
     def address(text: str) -> tuple[str, int]:
         from al5d_fw.link.command import parse_address
@@ -276,8 +293,14 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
             raise argparse.ArgumentTypeError(str(error)) from None
 
     def serve(args: argparse.Namespace) -> int:
+        import dataclasses
+
+        from al5d_fw.firmware.main import DEFAULT_CONFIG
         from al5d_fw.link.command import run_serve
         from al5d_fw.link.server import ServeOptions
+        from al5d_fw.user_c.options import math_from_args
+
+        math = math_from_args(args, DEFAULT_CONFIG.math)
 
         others = args.tcp is not None or args.rfc2217 is not None or args.port is not None
         options = ServeOptions(
@@ -290,6 +313,7 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
             trace=args.trace,
             verbose=args.verbose,
             record=args.record,
+            config=dataclasses.replace(DEFAULT_CONFIG, math=math),
         )
         return run_serve(options)
 
@@ -322,6 +346,7 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         metavar="SCENARIO.toml",
         help="write the host traffic on exit as a scenario for al5d-fw run",
     )
+    add_c_arguments(p)
     p.set_defaults(handler=serve)
 
 
@@ -513,7 +538,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Bit-exact emulator of the Lynxmotion AL5D controller firmware.",
     )
     parser.add_argument("--version", action="version", version=f"al5d-fw {__version__}")
-    sub = parser.add_subparsers(title="commands", metavar="COMMAND")
+    sub = parser.add_subparsers(title="commands", metavar="COMMAND", dest="command")
     _add_fixmath(sub)
     _add_rtos_replay(sub)
     _add_vcd(sub)
@@ -528,22 +553,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_USER_C = 4
+"""Exit status when the user's C failed during a run (crashed, exited, endless loop)."""
+
+
+def _one_line(error: BaseException) -> str:
+    """An error's message on one line (a failed compilation's: its first error)."""
+    text = getattr(error, "summary", None) or str(error)
+    return text.splitlines()[0] if text else type(error).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
+    from al5d_fw.user_c.options import join_option_values
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_option_values(sys.argv[1:] if argv is None else argv))
     handler: Handler | None = getattr(args, "handler", None)
     if handler is None:
         parser.print_help(sys.stderr)
         return 2
+    from al5d_fw.firmware.fixed_point import ConfigError
     from al5d_fw.rtos.calls import KernelAssertError, ZeroTimeLoopError
+    from al5d_fw.user_c.build import BuildError
+    from al5d_fw.user_c.runtime import UserCodeError
 
+    name = f"al5d-fw {args.command}"
     try:
         return handler(args)
     except (KernelAssertError, ZeroTimeLoopError) as error:
         # Only a fault of the emulated firmware itself (no input reaches these): say so.
         print(f"al5d-fw: the emulated firmware stopped: {error}", file=sys.stderr)
         return 3
+    except UserCodeError as error:
+        print(f"{name}: {error}", file=sys.stderr)
+        return EXIT_USER_C
+    except (BuildError, ConfigError) as error:
+        print(f"{name}: {_one_line(error)}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("al5d-fw: interrupted", file=sys.stderr)
         return 130

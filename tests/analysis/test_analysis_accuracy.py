@@ -17,13 +17,13 @@ from al5d_fw.analysis.accuracy import (
     main,
     run_accuracy,
 )
-from al5d_fw.analysis.config import KinematicsConfig
 from al5d_fw.analysis.kinematic_np import VectorKinematics
 from al5d_fw.analysis.reference import forward_np
 from al5d_fw.analysis.sweep import parse_grid
 from al5d_fw.cli import main as cli_main
 from al5d_fw.firmware.common import Pose
-from al5d_fw.firmware.kinematic import MathProfile
+from al5d_fw.firmware.fixed_point import KinematicsConfig, port_routines
+from al5d_fw.firmware.kinematic import PortKinematics
 
 GRID_SPEC = "x=-440:440:55,y=-440:440:55,z=-350:450:50,beta=-90:90:45"
 GRID = parse_grid(GRID_SPEC)
@@ -33,7 +33,10 @@ GRID = parse_grid(GRID_SPEC)
 def test_vectorised_sweep_equals_the_scalar_comparison(sine: str) -> None:
     """Same classes, mismatches and maxima as accuracy.compare (scalar port, scalar float64)."""
     poses = GRID.poses(0, GRID.size)
-    scalar = compare((Pose(*map(int, p)) for p in poses), MathProfile(sine=sine))  # type: ignore[arg-type]
+    scalar = compare(
+        (Pose(*map(int, p)) for p in poses),
+        PortKinematics(port_routines(KinematicsConfig(sine=sine))),  # type: ignore[arg-type]
+    )
     sweep = AccuracySweep(VectorKinematics(KinematicsConfig(sine=sine)))  # type: ignore[arg-type]
     sweep.add(0, poses)
     assert dict(zip(CLASSES, sweep.classes.tolist(), strict=True)) == {

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from al5d_fw.analysis.compare import BIN_LABELS, compare_scenario, run_compare
-from al5d_fw.analysis.config import parse_config
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
 from al5d_fw.analysis.sweep import parse_grid
 from al5d_fw.cli import main
+from al5d_fw.firmware.fixed_point import parse_config
 from al5d_fw.fixmath.tables import ATAN_LIST, SINE_CUBIC_LIST
 from al5d_fw.trace import TraceReader
 
@@ -110,7 +110,7 @@ def test_rounding_knob_on_pwm(capsys: pytest.CaptureFixture[str]) -> None:
         (["--grid", "z=9:1:1"], "STOP is below START"),
         (["--examples", "-1"], "must be >= 0"),
         (["--scenario", "/no/such.toml"], "cannot read"),
-        (["--scenario", str(SCENARIO), "--b", "pwm=nearest"], "vectorised sweep only"),
+        (["--scenario", str(SCENARIO), "--b", "c=/no/such.c"], "cannot read the C file"),
         (["--scenario", str(SCENARIO), "--grid", "x=1"], "do not apply"),
     ],
 )

@@ -12,12 +12,14 @@ import numpy as np
 import pytest
 
 from al5d_fw.analysis import crosscheck as xc
-from al5d_fw.analysis.config import KinematicsConfig
+from al5d_fw.user_c import build as user_c_build
 from al5d_fw.analysis.kinematic_np import VectorKinematics
 from al5d_fw.analysis.sweep import Grid, parse_grid
-from al5d_fw.analysis.tables import Table, sine_on_table
+from al5d_fw.analysis.tables import sine_on_table
 from al5d_fw.cli import main
+from al5d_fw.firmware.fixed_point import KinematicsConfig
 from al5d_fw.fixmath import sin_q15
+from al5d_fw.fixmath.table_file import Table
 from al5d_fw.fixmath.tables import ATAN_LIST, SINE_CUBIC_LIST
 
 TWIN = Path(__file__).resolve().parents[1] / "c_twin"
@@ -287,7 +289,7 @@ def _prototypes(text: str) -> set[str]:
 
 
 def test_the_header_declares_the_twins_functions() -> None:
-    header = (Path(xc.__file__).parent / xc.HEADER).read_text(encoding="utf-8")
+    header = (Path(user_c_build.__file__).parent / user_c_build.HEADER).read_text(encoding="utf-8")
     ours = _prototypes(header)
     twin = _prototypes((TWIN / "al5d_fixmath.h").read_text(encoding="utf-8"))
     twin |= _prototypes((TWIN / "al5d_kinematic.h").read_text(encoding="utf-8"))

@@ -12,7 +12,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from twin_build import KinematicTwin
 
-from al5d_fw.analysis.config import KinematicsConfig
 from al5d_fw.analysis.kinematic_np import (
     PARALLEL_MIN,
     REASON_TEXT,
@@ -22,9 +21,9 @@ from al5d_fw.analysis.kinematic_np import (
 )
 from al5d_fw.analysis.reference import forward
 from al5d_fw.firmware.common import JOINT_RANGES_CD, JointAngles, Pose, cd_to_bam, deg_to_bam
+from al5d_fw.firmware.fixed_point import KinematicsConfig, Routines, port_routines
 from al5d_fw.firmware.kinematic import (
     REASONS,
-    MathProfile,
     Unreachable,
     forward_kinematics,
     inverse_kinematics,
@@ -39,7 +38,7 @@ IDS = [f"{s}-{a}" for s, a in PROFILES]
 VK = {p: VectorKinematics(KinematicsConfig(*p)) for p in PROFILES}  # type: ignore[arg-type]
 
 
-def scalar_inverse(poses: np.ndarray, prev: int, profile: MathProfile) -> tuple[list, list]:
+def scalar_inverse(poses: np.ndarray, prev: int, profile: Routines) -> tuple[list, list]:
     """The scalar port's answers in the vector encoding (reason code, q or zeros)."""
     reasons, qs = [], []
     for p in poses:
@@ -73,7 +72,7 @@ GRID = grid_poses()
 @pytest.mark.parametrize("profile", PROFILES, ids=IDS)
 def test_inverse_identical_on_grid(profile: tuple[str, str]) -> None:
     result = VK[profile].inverse(GRID, 1234)
-    reasons, qs = scalar_inverse(GRID, 1234, MathProfile(*profile))  # type: ignore[arg-type]
+    reasons, qs = scalar_inverse(GRID, 1234, port_routines(KinematicsConfig(*profile)))  # type: ignore[arg-type]
     assert result.reason.tolist() == reasons
     assert result.q.tolist() == qs
     assert set(reasons) == set(range(len(REASON_TEXT))) - {7}  # q2 never fails (by design)
@@ -85,7 +84,7 @@ def test_forward_and_matches_identical_on_grid_answers(profile: tuple[str, str])
     vk = VK[profile]
     q = vk.inverse(GRID, 0).q
     q = q[vk.inverse(GRID, 0).reachable]
-    scalar = MathProfile(*profile)  # type: ignore[arg-type]
+    scalar = port_routines(KinematicsConfig(*profile))  # type: ignore[arg-type]
     assert vk.forward(q).tolist() == [
         list(forward_kinematics(JointAngles(*map(int, row)), scalar)) for row in q
     ]
@@ -122,7 +121,7 @@ def test_inverse_identical_on_draws(
 ) -> None:
     arr = np.array(poses, dtype=np.int32)
     result = VK[profile].inverse(arr, prev)
-    reasons, qs = scalar_inverse(arr, prev, MathProfile(*profile))  # type: ignore[arg-type]
+    reasons, qs = scalar_inverse(arr, prev, port_routines(KinematicsConfig(*profile)))  # type: ignore[arg-type]
     assert (result.reason.tolist(), result.q.tolist()) == (reasons, qs)
 
 
@@ -136,7 +135,7 @@ joint_vector = st.tuples(
 @given(joints=st.lists(joint_vector, min_size=1, max_size=50))
 def test_forward_identical_on_draws(sine: str, joints: list[tuple[int, ...]]) -> None:
     vk = VK[(sine, "lerp")]
-    profile = MathProfile(sine=sine)  # type: ignore[arg-type]
+    profile = port_routines(KinematicsConfig(sine=sine))  # type: ignore[arg-type]
     got = vk.forward(np.array(joints, dtype=np.int32)).tolist()
     assert got == [list(forward_kinematics(JointAngles(*q), profile)) for q in joints]
 
@@ -217,7 +216,7 @@ def test_bad_inputs_are_refused_like_the_scalar() -> None:
     off_axis = np.array([[10, 0, 100, 0, 0, 22]], dtype=np.int32)  # previous q0 unused
     result = vk.inverse(off_axis, 1 << 20)
     assert (result.reason.tolist(), result.q.tolist()) == scalar_inverse(
-        off_axis, 1 << 20, MathProfile()
+        off_axis, 1 << 20, port_routines()
     )
     with pytest.raises(ValueError, match="outside"):
         vk.inverse([40000, 0, 0, 0, 0, 22])

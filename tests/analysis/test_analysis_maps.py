@@ -21,11 +21,11 @@ import pytest
 
 from al5d_fw.analysis.accuracy import ERRORS, main, pose_errors, run_accuracy
 from al5d_fw.analysis.classes import C_COMPARABLE, C_LIMIT, C_UNREACHABLE, classify_np
-from al5d_fw.analysis.config import KinematicsConfig, parse_config
 from al5d_fw.analysis.kinematic_np import R_Q0, VectorKinematics
 from al5d_fw.analysis.maps import END_EFFECTOR, MAPPED, MAX_MAP_CELLS, XZMaps
 from al5d_fw.analysis.reference import inverse_np
 from al5d_fw.analysis.sweep import parse_grid
+from al5d_fw.firmware.fixed_point import KinematicsConfig, parse_config
 
 GRID = parse_grid("x=-450:450:90,y=-450:450:150,z=-360:500:86,beta=-90:90:45")
 COLUMNS = [column for _, column, _ in (*MAPPED, END_EFFECTOR)]

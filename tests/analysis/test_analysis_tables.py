@@ -1,5 +1,5 @@
-"""Table files and whole-domain lookup tables (al5d_fw.analysis.tables) and the
-configurations built on them (al5d_fw.analysis.config)."""
+"""Table files (al5d_fw.fixmath.table_file), whole-domain lookup tables
+(al5d_fw.analysis.tables) and the configurations built on them (al5d_fw.firmware.fixed_point)."""
 
 from __future__ import annotations
 
@@ -8,27 +8,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from al5d_fw.analysis.config import (
+from al5d_fw.analysis.kinematic_np import VectorKinematics
+from al5d_fw.analysis.tables import atan_lut, sine_lut, sine_on_table
+from al5d_fw.firmware.fixed_point import (
     DEFAULT_CONFIG,
     ConfigError,
     KinematicsConfig,
-    explicit_profile,
+    named_keys,
+    overlay_config,
     parse_config,
     parse_profile,
+    port_routines,
     with_profile,
 )
-from al5d_fw.analysis.kinematic_np import VectorKinematics
-from al5d_fw.analysis.tables import (
-    Table,
-    TableFileError,
-    atan_lut,
-    load_table,
-    parse_table,
-    sine_lut,
-    sine_on_table,
-)
-from al5d_fw.firmware.kinematic import MathProfile
 from al5d_fw.fixmath import atan2_lookup, sin_q15
+from al5d_fw.fixmath.table_file import Table, TableFileError, load_table, parse_table
 from al5d_fw.fixmath.tables import ATAN_LIST, SINE_CUBIC_LIST, SINE_LINEAR_LIST
 
 FIRMWARE_TABLES = {
@@ -111,8 +105,16 @@ def test_config_spec_round_trip(tmp_path: Path) -> None:
     assert parse_config(config.spec()) == config
     assert parse_config("default") == parse_config("") == DEFAULT_CONFIG
     assert DEFAULT_CONFIG.spec() == "sine=cmsis-cubic,atan=lerp"
-    assert not config.is_firmware_equivalent()
-    assert parse_config("cmsis-linear").math_profile() == MathProfile("cmsis-linear")
+    assert (
+        config.label()
+        == "cmsis-linear/nolerp,sine-table=sine.txt,angles=truncate,atan-bits=12,pwm=nearest"
+    )
+    assert config.describe() == f"{config.label()}; sine.txt sha256 {config.sine_table.sha256}"
+    assert DEFAULT_CONFIG.describe() == "cmsis-cubic/lerp"
+    routines = port_routines(parse_config("cmsis-linear"))
+    assert [routines.sin(u) for u in range(0, 32768, 97)] == [
+        sin_q15(u, "cmsis-linear") for u in range(0, 32768, 97)
+    ]
 
 
 @pytest.mark.parametrize(
@@ -142,17 +144,21 @@ def test_a_table_must_fit_its_profile(tmp_path: Path) -> None:
         with_profile(config, "cmsis-linear")
 
 
-def test_profiles_for_the_board() -> None:
+def test_profiles_and_overlays() -> None:
     assert parse_profile("cmsis-linear/nolerp") == ("cmsis-linear", "nolerp")
     assert parse_profile("cmsis-linear") == ("cmsis-linear", "lerp")
-    assert explicit_profile("nolerp") == (None, "nolerp")
-    assert explicit_profile("default") == (None, None)
-    with pytest.raises(ConfigError, match="vectorised sweep only"):
-        explicit_profile("cmsis-linear,pwm=nearest")
-    with pytest.raises(ConfigError, match="vectorised sweep only"):
-        KinematicsConfig(products="floor").math_profile()
+    with pytest.raises(ConfigError, match="not SINE or SINE/ATAN"):
+        parse_profile("cmsis-linear,pwm=nearest")
     assert with_profile(DEFAULT_CONFIG, None, "nolerp").profile == "cmsis-cubic/nolerp"
     assert with_profile(DEFAULT_CONFIG, "cmsis-linear/nolerp").profile == "cmsis-linear/nolerp"
+    assert named_keys("nolerp,angles=truncate") == {"atan", "angles"}
+    assert named_keys("default") == frozenset()
+    base = KinematicsConfig(sine="cmsis-linear", products="floor")
+    assert overlay_config(base, "nolerp") == KinematicsConfig(
+        "cmsis-linear", "nolerp", products="floor"
+    )
+    assert overlay_config(base, "products=") == KinematicsConfig(sine="cmsis-linear")
+    assert overlay_config(base, "default") == base
 
 
 def test_a_users_table_reaches_the_kinematics() -> None:

@@ -23,6 +23,7 @@ from al5d_fw.firmware.common import (
     cd_to_deg,
     deg_to_bam,
 )
+from al5d_fw.firmware.fixed_point import KinematicsConfig, Routines, port_routines
 from al5d_fw.firmware.kinematic import (
     REASON_AT_SHOULDER,
     REASON_GRIP,
@@ -30,7 +31,6 @@ from al5d_fw.firmware.kinematic import (
     REASON_TOO_CLOSE,
     REASON_TOO_FAR,
     REASONS,
-    MathProfile,
     Unreachable,
     check_joint_ranges,
     forward_kinematics,
@@ -38,11 +38,13 @@ from al5d_fw.firmware.kinematic import (
     signed_bam,
 )
 
-PROFILES = [
-    MathProfile(sine, atan)
+CONFIGS = [
+    KinematicsConfig(sine, atan)
     for sine in ("cmsis-cubic", "cmsis-linear")
     for atan in ("lerp", "nolerp")
 ]
+PROFILES = [port_routines(config) for config in CONFIGS]
+PROFILE_IDS = [config.profile for config in CONFIGS]
 
 
 def test_start_position_round_trip() -> None:
@@ -104,8 +106,8 @@ def test_off_axis_ignores_previous_q0() -> None:
     assert inverse_kinematics(pose, 4500) == inverse_kinematics(pose, -4500)
 
 
-@pytest.mark.parametrize("profile", PROFILES, ids=str)
-def test_profiles_reach_the_start_position(profile: MathProfile) -> None:
+@pytest.mark.parametrize("profile", PROFILES, ids=PROFILE_IDS)
+def test_profiles_reach_the_start_position(profile: Routines) -> None:
     """Every profile reaches the start position; nolerp's atan errors (up to 0.45 deg) show."""
     q = inverse_kinematics(START_POSE, 0, profile)
     assert isinstance(q, JointAngles)

@@ -14,9 +14,9 @@ from kin_strategies import any_poses, box_poses, reachable_poses
 from twin_build import KinematicTwin
 
 from al5d_fw.firmware.common import JOINT_RANGES_CD, JointAngles, Pose
+from al5d_fw.firmware.fixed_point import KinematicsConfig, port_routines
 from al5d_fw.firmware.kinematic import (
     REASONS,
-    MathProfile,
     Unreachable,
     forward_kinematics,
     inverse_kinematics,
@@ -24,29 +24,33 @@ from al5d_fw.firmware.kinematic import (
 from al5d_fw.firmware.pwm import match_value
 
 PROFILES = [
-    MathProfile(sine, atan)
+    KinematicsConfig(sine, atan)
     for sine in ("cmsis-cubic", "cmsis-linear")
     for atan in ("lerp", "nolerp")
 ]
 PROFILE_IDS = [f"{p.sine}-{p.atan}" for p in PROFILES]
 
 
-def port_inverse(pose: Pose, previous: int, profile: MathProfile) -> tuple[int, tuple[int, ...]]:
+def port_inverse(
+    pose: Pose, previous: int, profile: KinematicsConfig
+) -> tuple[int, tuple[int, ...]]:
     """The port's answer in the twin's encoding: (0, q) or (1 + reason index, zeros)."""
-    q = inverse_kinematics(pose, previous, profile)
+    q = inverse_kinematics(pose, previous, port_routines(profile))
     if isinstance(q, Unreachable):
         return 1 + REASONS.index(q.reason), (0,) * 6
     return 0, tuple(q)
 
 
 def assert_inverse_identical(
-    kin_twin: KinematicTwin, pose: Pose, previous: int, profile: MathProfile
+    kin_twin: KinematicTwin, pose: Pose, previous: int, profile: KinematicsConfig
 ) -> None:
     want = kin_twin.inverse(tuple(pose), previous, profile.sine, profile.atan)
     assert port_inverse(pose, previous, profile) == want, pose
     if want[0] == 0:
         q = JointAngles(*want[1])
-        assert tuple(forward_kinematics(q, profile)) == kin_twin.forward(want[1], profile.sine)
+        assert tuple(forward_kinematics(q, port_routines(profile))) == kin_twin.forward(
+            want[1], profile.sine
+        )
 
 
 @pytest.mark.parametrize("profile", PROFILES, ids=PROFILE_IDS)
@@ -55,13 +59,13 @@ def assert_inverse_identical(
     pose=st.one_of(reachable_poses(), box_poses(), any_poses()), previous=st.integers(-9000, 9000)
 )
 def test_inverse_identical_on_draws(
-    kin_twin: KinematicTwin, profile: MathProfile, pose: Pose, previous: int
+    kin_twin: KinematicTwin, profile: KinematicsConfig, pose: Pose, previous: int
 ) -> None:
     assert_inverse_identical(kin_twin, pose, previous, profile)
 
 
 @pytest.mark.parametrize("profile", PROFILES, ids=PROFILE_IDS)
-def test_inverse_identical_on_grid(kin_twin: KinematicTwin, profile: MathProfile) -> None:
+def test_inverse_identical_on_grid(kin_twin: KinematicTwin, profile: KinematicsConfig) -> None:
     poses = [
         Pose(x, y, z, 0, beta, 22)
         for x, y, z, beta in itertools.product(
@@ -87,8 +91,8 @@ joint_angles = st.builds(
 @settings(max_examples=300, deadline=None)
 @given(q=joint_angles)
 def test_forward_identical(kin_twin: KinematicTwin, sine: str, q: JointAngles) -> None:
-    profile = MathProfile(sine=sine)  # type: ignore[arg-type]
-    assert tuple(forward_kinematics(q, profile)) == kin_twin.forward(tuple(q), sine)
+    profile = KinematicsConfig(sine=sine)  # type: ignore[arg-type]
+    assert tuple(forward_kinematics(q, port_routines(profile))) == kin_twin.forward(tuple(q), sine)
 
 
 @pytest.mark.parametrize("joint", range(6))

@@ -465,5 +465,5 @@ def test_with_fixmath_changes_only_the_math_profile() -> None:
     assert other.config.math.sine == "cmsis-linear" and other.config.math.atan == "lerp"
     assert other.config.start_speed == 44
     assert other.with_fixmath(atan="nolerp").config.math.sine == "cmsis-linear"
-    with pytest.raises(ValueError, match="sine profile 'x' is not one of"):
+    with pytest.raises(ValueError, match="sine='x': choose one of cmsis-cubic, cmsis-linear"):
         scenario.with_fixmath("x")

@@ -142,9 +142,11 @@ def test_header_notes_and_verbose(pair: tuple[Path, Path]) -> None:
     write(b, base_events(), other)
     result = diff_traces(a, b)
     assert result.equal
-    assert "note: header fixmath differs: A 'cmsis-cubic/lerp', B 'cmsis-linear/lerp'" in (
-        result.report
-    )
+    assert (
+        "note: the fixed-point configurations differ (header fixmath):\n"
+        "  A cmsis-cubic/lerp\n"
+        "  B cmsis-linear/lerp\n"
+    ) in result.report
     assert "note: header firmware differs" in result.report
     verbose = TraceHeader(HEADER.firmware, HEADER.fixmath, HEADER.scenario, verbose=True)
     write(b, base_events(), verbose)

@@ -49,7 +49,6 @@ from al5d_fw.analysis.classes import (
     classify,
     classify_np,
 )
-from al5d_fw.analysis.config import DEFAULT_CONFIG, KinematicsConfig, parse_config, with_profile
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
 from al5d_fw.analysis.maps import XZMaps, require_matplotlib
 from al5d_fw.analysis.options import add_accuracy_arguments
@@ -63,14 +62,17 @@ from al5d_fw.analysis.stats import (
 )
 from al5d_fw.analysis.sweep import Grid, PoseSource, chunks, source_from_options
 from al5d_fw.firmware.common import CENTI, JointAngles, Pose
-from al5d_fw.firmware.kinematic import (
-    DEFAULT_PROFILE,
-    MathProfile,
-    Unreachable,
-    forward_kinematics,
-    inverse_kinematics,
+from al5d_fw.firmware.fixed_point import (
+    DEFAULT_CONFIG,
+    KinematicsConfig,
+    with_profile,
 )
-from al5d_fw.firmware.pwm import CALIBRATION, match_value
+from al5d_fw.firmware.kinematic import Kinematics, PortKinematics, Unreachable
+from al5d_fw.firmware.pwm import CALIBRATION
+from al5d_fw.user_c.options import math_from_args
+
+PORT = PortKinematics()
+"""The firmware's own kinematics."""
 
 __all__ = [
     "CLASSES",
@@ -142,12 +144,13 @@ class Comparison:
     round_trip_ref_error: float = 0.0
     mismatches: list[tuple[Pose, str, str]] = field(default_factory=list)
 
-    def add(self, pose: Pose, previous_q0: int, profile: MathProfile = DEFAULT_PROFILE) -> None:
-        """Classify one pose and fold its errors into the maxima."""
+    def add(self, pose: Pose, previous_q0: int, kinematics: Kinematics = PORT) -> None:
+        """Classify one pose and fold its errors into the maxima (``kinematics``: the
+        firmware's, or a configuration's)."""
         ref = inverse(*pose[:3], pose.alpha, pose.beta, pose.grip, previous_q0 / CENTI)
         kind = classify(ref)
         self.classes[kind] += 1
-        port = inverse_kinematics(pose, previous_q0, profile)
+        port = kinematics.inverse(pose, previous_q0)
         if kind == UNREACHABLE:
             if not isinstance(port, Unreachable) or port.reason != ref.reason:
                 self.mismatches.append((pose, str(ref.reason), str(port)))
@@ -157,7 +160,7 @@ class Comparison:
         if isinstance(port, Unreachable) or ref.joints is None:
             self.mismatches.append((pose, "reachable", str(port)))
             return
-        self._fold(pose, port, ref.joints, kind == COMPARABLE, profile)
+        self._fold(pose, port, ref.joints, kind == COMPARABLE, kinematics)
 
     def _fold(
         self,
@@ -165,9 +168,9 @@ class Comparison:
         port: JointAngles,
         ref_joints: tuple[float, ...],
         comparable: bool,
-        profile: MathProfile,
+        kinematics: Kinematics,
     ) -> None:
-        fk = forward_kinematics(port, profile)
+        fk = kinematics.forward(port)
         fk_ref = forward(
             port.q0 / CENTI,
             port.q1 / CENTI,
@@ -184,8 +187,9 @@ class Comparison:
             ]
             return
         self.joint_error = [max(m, e) for m, e in zip(self.joint_error, errors, strict=True)]
+        matches = kinematics.matches(port)
         for j in range(4):
-            m_err = abs(match_value(j, port[j]) - reference_match(j, ref_joints[j]))
+            m_err = abs(matches[j] - reference_match(j, ref_joints[j]))
             self.match_error[j] = max(self.match_error[j], m_err)
         self.round_trip_error = max(
             self.round_trip_error, *(abs(fk[i] - pose[i]) for i in range(3))
@@ -195,11 +199,12 @@ class Comparison:
         )
 
 
-def compare(poses: Iterable[Pose], profile: MathProfile = DEFAULT_PROFILE) -> Comparison:
-    """Compare the scalar port with the reference on ``poses`` (previous q0 = 0)."""
+def compare(poses: Iterable[Pose], kinematics: Kinematics = PORT) -> Comparison:
+    """Compare the scalar port (or ``kinematics``) with the reference on ``poses``
+    (previous q0 = 0)."""
     result = Comparison()
     for pose in poses:
-        result.add(pose, 0, profile)
+        result.add(pose, 0, kinematics)
     return result
 
 
@@ -418,9 +423,10 @@ def run_accuracy(
         if not isinstance(source, Grid):
             raise ValueError("maps need a grid source (--grid), not --random")
         maps = XZMaps(source)
-    sweep = AccuracySweep(VectorKinematics(config), maps)
-    for start, poses in chunks(source, progress, desc="accuracy"):
-        sweep.add(start, poses)
+    with VectorKinematics(config) as kinematics:
+        sweep = AccuracySweep(kinematics, maps)
+        for start, poses in chunks(source, progress, desc="accuracy"):
+            sweep.add(start, poses)
     report = AccuracyReport(
         config=config,
         source=source,
@@ -440,7 +446,7 @@ def run(args: argparse.Namespace) -> int:
     """``al5d-fw accuracy`` (options: al5d_fw.analysis.options): exit 0, 1 if the port and
     the reference disagree on any pose's reachability, 2 on bad arguments or files."""
     try:
-        config = parse_config(args.config or "")
+        config = math_from_args(args, DEFAULT_CONFIG)
         config = with_profile(config, args.fixmath_profile, args.atan_profile)
         source = source_from_options(args.grid, args.random, args.seed)
         _check_outputs(args)

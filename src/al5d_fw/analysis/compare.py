@@ -10,9 +10,12 @@ conversion on the same poses (previous q0 = 0). Reported:
 - reachability decisions crossed: poses reachable under one configuration and not the other,
   or failing a different check, counted per transition ("reachable -> q3 outside ...").
 
+Both modes take any configuration (al5d_fw.firmware.fixed_point), the user's C included
+(``c=FILE.c+FILE2.c``; ``--cc`` and ``--c-timeout`` apply to both sides).
+
 Scenario mode (``--scenario S.toml``): the scenario runs on the emulated board under each
-configuration's fixmath profiles (the only knobs the firmware has: a spec with tables or
-other knobs is refused; profiles a spec does not name stay the scenario's own), and the two
+configuration, laid over the scenario's own (what a spec does not name stays the
+scenario's; an empty value such as ``c=`` puts a key back to the firmware's), and the two
 traces are compared tick by tick (al5d_fw.trace.diff_traces: first diverging tick, both
 sides, counts by kind) together with the effective PWM values per channel (pwm_changes).
 
@@ -32,11 +35,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from al5d_fw.analysis.config import KinematicsConfig, explicit_profile, parse_config
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
 from al5d_fw.analysis.stats import check_output_file, write_json
 from al5d_fw.analysis.sweep import PoseSource, chunks, source_from_options
-from al5d_fw.scenario import Scenario, load_scenario, run_scenario
+from al5d_fw.firmware.fixed_point import KinematicsConfig, overlay_config, parse_config, with_c
+from al5d_fw.scenario import load_scenario, run_scenario
 from al5d_fw.trace import DiffResult, diff_traces, pwm_changes
 
 CHANNELS = tuple(f"MR{j + 1} (q{j})" if j < 5 else "MR6 (grip)" for j in range(6))
@@ -240,10 +243,12 @@ def run_compare(
     examples: int = 10,
     progress: bool = True,
 ) -> CompareReport:
-    """Sweep ``source`` under both configurations."""
-    sweep = CompareSweep(VectorKinematics(a), VectorKinematics(b), examples)
-    for start, poses in chunks(source, progress, desc="compare"):
-        sweep.add(start, poses)
+    """Sweep ``source`` under both configurations (their C, if any, in child processes
+    that end with the sweep)."""
+    with VectorKinematics(a) as kin_a, VectorKinematics(b) as kin_b:
+        sweep = CompareSweep(kin_a, kin_b, examples)
+        for start, poses in chunks(source, progress, desc="compare"):
+            sweep.add(start, poses)
     return CompareReport(a, b, source, sweep)
 
 
@@ -265,11 +270,6 @@ class ScenarioComparison:
         return "\n".join([*lines, self.diff.report.rstrip("\n")]) + "\n"
 
 
-def _with_spec(scenario: Scenario, spec: str) -> Scenario:
-    sine, atan = explicit_profile(spec)
-    return scenario.with_fixmath(sine, atan)
-
-
 def compare_scenario(
     path: Path | str,
     spec_a: str,
@@ -278,13 +278,22 @@ def compare_scenario(
     mask_kinds: tuple[str, ...] = (),
     context: int = 3,
     progress: bool = False,
+    cc: str | None = None,
+    c_timeout: float | None = None,
 ) -> ScenarioComparison:
-    """Run the scenario at ``path`` under both specs and compare the traces, which are
-    written to ``traces`` (None: a temporary file). ScenarioError, ConfigError (ValueError)
-    or OSError on bad input; ValueError if two of the three paths are the same file."""
+    """Run the scenario at ``path`` under both specs (laid over the scenario's own
+    configuration) and compare the traces, which are written to ``traces`` (None: a
+    temporary file). ScenarioError, ConfigError, BuildError (ValueError) or OSError on bad
+    input, UserCodeError when a user's C fails; ValueError if two of the three paths are
+    the same file."""
     _check_distinct(Path(path), traces)
     scenario = load_scenario(path)
-    runs = (_with_spec(scenario, spec_a), _with_spec(scenario, spec_b))
+    runs = tuple(
+        scenario.with_math(
+            with_c(overlay_config(scenario.config.math, spec), cc=cc, timeout=c_timeout)
+        )
+        for spec in (spec_a, spec_b)
+    )
     with tempfile.TemporaryDirectory(prefix="al5d-compare-") as tmp:
         out = [
             t if t is not None else Path(tmp) / f"{side}.trace"
@@ -294,10 +303,7 @@ def compare_scenario(
             run_scenario(run_, trace, progress=progress)
         diff = diff_traces(out[0], out[1], mask_kinds, (), context)
         pwm = pwm_changes(out[0], out[1])
-    math_a, math_b = runs[0].config.math, runs[1].config.math
-    return ScenarioComparison(
-        f"{math_a.sine}/{math_a.atan}", f"{math_b.sine}/{math_b.atan}", diff, pwm
-    )
+    return ScenarioComparison(runs[0].config.math.label(), runs[1].config.math.label(), diff, pwm)
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -336,6 +342,8 @@ def _run_scenario_mode(args: argparse.Namespace) -> int:
         tuple(args.mask),
         args.context,
         not args.no_progress,
+        args.cc,
+        args.c_timeout,
     )
     sys.stdout.write(result.format())
     return 0 if result.diff.equal else 1
@@ -348,7 +356,10 @@ def run(args: argparse.Namespace) -> int:
             return _run_scenario_mode(args)
         if args.examples < 0:
             raise ValueError(f"--examples {args.examples}: must be >= 0")
-        a, b = parse_config(args.a), parse_config(args.b)
+        a, b = (
+            with_c(parse_config(spec), cc=args.cc, timeout=args.c_timeout)
+            for spec in (args.a, args.b)
+        )
         source = source_from_options(args.grid, args.random, args.seed)
         if args.out_json is not None:
             check_output_file(args.out_json, "--out-json")

@@ -2,10 +2,11 @@
 
 For developers who hold C sources of the firmware's routines: the given files are compiled
 with the system C compiler into a shared library, with the documented header
-``crosscheck.h`` (package data next to this module; docs/crosscheck.md) forced in, so a
-function with another signature fails to compile. The functions of the header found in the
-library are called through ctypes, in C loops (``crosscheck_driver.c``, a second library
-that receives them as function pointers), and compared with the port bit for bit:
+``crosscheck.h`` (package data of al5d_fw.user_c, whose compile rules these are;
+docs/crosscheck.md) forced in, so a function with another signature fails to compile. The
+functions of the header found in the library are called through ctypes, in C loops
+(``crosscheck_driver.c``, a second library that receives them as function pointers), and
+compared with the port bit for bit:
 
 - the four sines and cosines: every int16 input (65 536 each);
 - the two atan2Lookup variants: a dense square around 0, the axes and diagonals, and
@@ -18,7 +19,7 @@ that receives them as function pointers), and compared with the port bit for bit
 - the forward kinematics: a grid and seeded draws of joint vectors inside the ranges.
 
 The user's library is loaded and called only in a child process
-(:mod:`al5d_fw.analysis.crosscheck_worker`, multiprocessing ``spawn``): a check whose C
+(:mod:`al5d_fw.user_c.worker`, multiprocessing ``spawn``): a check whose C
 code crashes (e.g. SIGSEGV) or runs longer than ``--timeout`` seconds in total is reported
 as ``<function>: crashed (SIGSEGV)`` or ``<function>: timed out after N s``, and the next
 check gets a new child. The kinematics grid is sent in chunks (flat memory) and may hold at
@@ -34,22 +35,12 @@ compile or load, or on bad arguments.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
-import os
-import shlex
-import shutil
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import ExitStack, suppress
 from dataclasses import dataclass, field
 from functools import partial
-from importlib import resources
-from multiprocessing.connection import Connection
-from multiprocessing.process import BaseProcess
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -57,11 +48,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from al5d_fw.analysis.config import KinematicsConfig, parse_profile
-from al5d_fw.analysis.crosscheck_worker import serve
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
 from al5d_fw.analysis.sweep import CHUNK, Axis, Grid, parse_grid
 from al5d_fw.firmware.common import JOINT_RANGES_CD
+from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, KinematicsConfig, parse_profile
 from al5d_fw.fixmath import (
     ATAN_PROFILES,
     SINE_PROFILES,
@@ -73,17 +63,13 @@ from al5d_fw.fixmath import (
     sqrt_f32,
 )
 from al5d_fw.fixmath.atan2 import SAFE_LIMIT
+from al5d_fw.user_c.build import Library, compile_sources
+from al5d_fw.user_c.runtime import STARTUP_TIMEOUT_S, ChildProcess, UserCodeError
+from al5d_fw.user_c.worker import ATAN_CODES, SINE_CODES
 
-HEADER = "crosscheck.h"
-DRIVER = "crosscheck_driver.c"
-CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall")
-"""Flags of every compilation: no fused multiply-add, so each float operation rounds."""
-COMPILE_TIMEOUT_S = 300
 DEFAULT_TIMEOUT_S = 60.0
 """Seconds the user's C code of one check may run in total (``--timeout``); the default
 inputs take well under one second of it."""
-STARTUP_TIMEOUT_S = 60.0
-"""Seconds a child may take to start and load the libraries (at least ``--timeout``)."""
 EXAMPLES = 5
 """Mismatching inputs listed per check."""
 MAX_CROSSCHECK_POSES = 20_000_000
@@ -104,15 +90,8 @@ SEED = 2014
 RANDOM_INPUTS = 200_000
 """Seeded draws per random part of a check."""
 
-SINE_CODES = {"cmsis-cubic": 0, "cmsis-linear": 1}
-ATAN_CODES = {"lerp": 0, "nolerp": 1}
-
 I16 = npt.NDArray[np.int16]
 I32 = npt.NDArray[np.int32]
-
-
-class CrosscheckError(RuntimeError):
-    """The sources cannot be checked: no compiler, compilation failed, library not loaded."""
 
 
 class CheckFailedError(RuntimeError):
@@ -187,79 +166,12 @@ class Report:
         )
 
 
-# ---------------------------------------------------------------- compiling and loading
-
-
-def find_compiler(cc: str | None) -> list[str]:
-    """The compiler command: ``cc`` (may carry arguments), else $CC, else gcc or cc."""
-    text = cc if cc is not None else os.environ.get("CC", "").strip()
-    if text:
-        argv = shlex.split(text)
-        if not argv or shutil.which(argv[0]) is None:
-            raise CrosscheckError(f"C compiler {text!r} not found on PATH")
-        return argv
-    for name in ("gcc", "cc"):
-        path = shutil.which(name)
-        if path is not None:
-            return [path]
-    raise CrosscheckError("no C compiler found: pass --cc, set $CC, or put gcc or cc on PATH")
-
-
-def _run_compiler(cmd: list[str], what: str) -> None:
-    try:
-        done = subprocess.run(
-            cmd, capture_output=True, text=True, check=False, timeout=COMPILE_TIMEOUT_S
-        )
-    except (OSError, subprocess.TimeoutExpired) as error:
-        raise CrosscheckError(
-            f"could not run the C compiler ({shlex.join(cmd)}): {error}"
-        ) from None
-    if done.returncode != 0:
-        output = (done.stderr + done.stdout).strip()
-        raise CrosscheckError(
-            f"compiling {what} failed (exit {done.returncode}):\n{shlex.join(cmd)}\n{output}"
-        )
-
-
-def compile_sources(
-    sources: Sequence[Path], out_dir: Path, cc: str | None = None, cflags: str = ""
-) -> tuple[Path, Path]:
-    """Compile the user's ``sources`` (with crosscheck.h forced in) and the driver into
-    ``out_dir``: the paths of (user library, driver library)."""
-    for src in sources:
-        if not src.is_file():
-            raise CrosscheckError(f"{src}: no such file")
-    compiler = find_compiler(cc)
-    suffix = ".dll" if sys.platform == "win32" else ".so"
-    package = resources.files("al5d_fw.analysis")
-    with ExitStack() as stack:
-        header = stack.enter_context(resources.as_file(package / HEADER))
-        driver = stack.enter_context(resources.as_file(package / DRIVER))
-        includes = [f"-I{d}" for d in dict.fromkeys(str(s.resolve().parent) for s in sources)]
-        user_lib = out_dir / f"crosscheck_user{suffix}"
-        cmd = [*compiler, *CFLAGS, "-include", str(header), *includes, *shlex.split(cflags)]
-        cmd += ["-o", str(user_lib), *(str(s) for s in sources), "-lm"]
-        _run_compiler(cmd, " ".join(str(s) for s in sources))
-        driver_lib = out_dir / f"crosscheck_driver{suffix}"
-        _run_compiler([*compiler, *CFLAGS, "-o", str(driver_lib), str(driver)], DRIVER)
-    return user_lib, driver_lib
-
-
-def _exit_text(code: int | None) -> str:
-    """A child's exit code as text: the signal's name (SIGSEGV), else the status."""
-    if code is not None and code < 0:
-        try:
-            return signal.Signals(-code).name
-        except ValueError:
-            return f"signal {-code}"
-    if code is not None and code > 0xFFFF:  # a Windows exception code, e.g. 0xC0000005
-        return f"exit code 0x{code:08X}"
-    return f"exit status {code}"
+# ---------------------------------------------------------------- the child process
 
 
 class Worker:
     """The child process that loads the user's library and runs the C loops
-    (:mod:`al5d_fw.analysis.crosscheck_worker`); after a crash or a timeout the next
+    (:class:`~al5d_fw.user_c.runtime.ChildProcess`); after a crash or a timeout the next
     :meth:`begin` starts a new one. A context manager: leaving it ends the child.
 
     Each check calls :meth:`begin` (a fresh budget of ``timeout`` seconds), then the loops
@@ -267,13 +179,11 @@ class Worker:
     when the child dies or the budget runs out.
     """
 
-    def __init__(self, user_lib: Path, driver_lib: Path, timeout: float = DEFAULT_TIMEOUT_S):
-        self.libs = (user_lib, driver_lib)
+    def __init__(self, library: Library, timeout: float = DEFAULT_TIMEOUT_S):
+        self.library = library
         self.timeout = timeout
         self.present: frozenset[str] = frozenset()
-        self._context = multiprocessing.get_context("spawn")
-        self._process: BaseProcess | None = None
-        self._conn: Connection | None = None
+        self._child: ChildProcess | None = None
         self._budget = timeout
 
     def __enter__(self) -> Worker:
@@ -292,25 +202,17 @@ class Worker:
         return name in self.present
 
     def begin(self) -> None:
-        """Start a check: a new budget, and a child if there is none (CrosscheckError if a
+        """Start a check: a new budget, and a child if there is none (BuildError if a
         library does not load, InitFailedError if twin_init crashes or times out)."""
         self._budget = self.timeout
-        if self._conn is None:
-            self._start()
-
-    def _start(self) -> None:
-        parent, child = self._context.Pipe()
-        process = self._context.Process(
-            target=serve, args=(child, *self.libs), name="al5d-crosscheck", daemon=True
-        )
-        process.start()
-        child.close()
-        self._process, self._conn = process, parent
-        kind, value = self._receive(max(self.timeout, STARTUP_TIMEOUT_S))
-        if kind == "error":
-            self.close()
-            raise CrosscheckError(value)
-        self.present = value
+        if self._child is not None and self._child.running:
+            return
+        child = ChildProcess(self.library, DEFAULT_CONFIG)
+        try:
+            self.present = child.start(max(self.timeout, STARTUP_TIMEOUT_S))
+        except UserCodeError as error:
+            raise CheckFailedError(self._failure(error)) from None
+        self._child = child
         if self.has("twin_init"):
             try:
                 self._call("init")
@@ -318,55 +220,28 @@ class Worker:
                 raise InitFailedError(str(error)) from None
             self._budget = self.timeout
 
+    def _failure(self, error: UserCodeError) -> str:
+        if error.kind == "timeout":
+            return f"timed out after {self.timeout:g} s"
+        return error.problem
+
     def _call(self, method: str, *args: Any) -> Any:
-        """Send one request and wait for its answer within the remaining budget."""
-        if self._conn is None:
+        """One request within the remaining budget; CheckFailedError if the C fails."""
+        if self._child is None:
             raise CheckFailedError("the child process is gone")
         started = time.monotonic()
         try:
-            self._conn.send((method, *args))
-        except OSError:
-            self._receive(0.0)  # the child is gone: raises CheckFailedError with its exit code
-        kind, value = self._receive(max(self._budget, 0.0))
+            value = self._child.call(method, *args, timeout=max(self._budget, 0.0))
+        except UserCodeError as error:
+            raise CheckFailedError(self._failure(error)) from None
         self._budget -= time.monotonic() - started
-        if kind != "done":
-            raise CrosscheckError(f"crosscheck worker: {value}")
         return value
 
-    def _receive(self, wait: float) -> tuple[str, Any]:
-        """The child's next message; CheckFailedError (and the child stopped) if it dies or
-        sends nothing within ``wait`` seconds."""
-        assert self._conn is not None and self._process is not None
-        try:
-            if self._conn.poll(wait):
-                message: tuple[str, Any] = self._conn.recv()
-                return message
-        except (EOFError, OSError):
-            self._process.join(5.0)
-            code = self._process.exitcode
-            self._discard()
-            raise CheckFailedError(f"crashed ({_exit_text(code)})") from None
-        self._discard()
-        raise CheckFailedError(f"timed out after {self.timeout:g} s")
-
-    def _discard(self) -> None:
-        """Kill the child (if alive) and forget it."""
-        if self._process is not None:
-            if self._process.is_alive():
-                self._process.kill()
-            self._process.join()
-            self._process.close()
-        if self._conn is not None:
-            self._conn.close()
-        self._process = self._conn = None
-
     def close(self) -> None:
-        """End the child: asked to quit, killed if it does not within a second."""
-        if self._conn is not None and self._process is not None:
-            with suppress(OSError):
-                self._conn.send(None)
-            self._process.join(1.0)
-        self._discard()
+        """End the child."""
+        if self._child is not None:
+            self._child.close()
+        self._child = None
 
     def trig(self, name: str, x: I16) -> I16:
         """The sine or cosine ``name`` on int16 angles."""
@@ -719,11 +594,11 @@ def check_sources(
     timeout: float = DEFAULT_TIMEOUT_S,
 ) -> Report:
     """Compile ``sources`` and check them in a child process, each check's C code within
-    ``timeout`` seconds; CrosscheckError if they cannot be built or loaded."""
+    ``timeout`` seconds; BuildError if they cannot be built or loaded."""
     check_grid(grid)
     with tempfile.TemporaryDirectory(prefix="al5d-crosscheck-") as tmp:
         user_lib, driver_lib = compile_sources(sources, Path(tmp), cc, cflags)
-        with Worker(user_lib, driver_lib, timeout) as drv:
+        with Worker(Library(user_lib, driver_lib), timeout) as drv:
             return crosscheck(drv, functions, profiles, grid)
 
 
@@ -756,7 +631,7 @@ def run(args: argparse.Namespace) -> int:
         report = check_sources(
             args.sources, args.cc, args.cflags, functions, profiles, grid, timeout
         )
-    except (ValueError, CrosscheckError) as error:
+    except ValueError as error:  # BuildError, ConfigError, bad arguments
         print(f"al5d-fw crosscheck: {error}", file=sys.stderr)
         return 2
     except MemoryError:

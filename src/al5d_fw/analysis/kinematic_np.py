@@ -20,9 +20,16 @@ the wire's values), joint vectors (n, 6) (q0..q4 int32 centidegrees, q5 mm), mat
 0 reachable, else 1 + the index of the failed check in kinematic.REASONS (the C twin's
 status): 1 grip, 2 l == 0, 3 too far, 4 too close, 5..9 q0..q4 out of range.
 
-With the default :class:`~al5d_fw.analysis.config.KinematicsConfig` every result is
-bit-identical to the scalar port (tests/analysis); the other configurations change one
-documented step each (al5d_fw.analysis.config).
+Every :class:`~al5d_fw.firmware.fixed_point.KinematicsConfig` runs here as on the board:
+the knobs change one documented step each, bit-identically to the scalar port (tests/analysis
+check it on random configurations), and a configuration with C sources calls the user's
+routines (al5d_fw.user_c) in batches: the sine and cosine once over one turn, atan2Lookup
+and the square root once per block of lanes and call site, twin_kin_inverse /
+twin_kin_forward once per block of poses, the match conversion once per joint over every
+int16. Tabulating the sine and the match values assumes the user's routines keep no state
+between calls (the board calls them one at a time, in the firmware's order). The lanes a
+routine sees are the ones the firmware would call it on (no atan2Lookup(0, 0) for q0 on the z
+axis, no square root of a pose that already failed).
 """
 
 from __future__ import annotations
@@ -30,11 +37,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from al5d_fw.analysis.config import DEFAULT_CONFIG, KinematicsConfig
 from al5d_fw.analysis.tables import atan_lut, sine_lut
 from al5d_fw.firmware.common import (
     CD_LIMIT,
@@ -48,6 +55,7 @@ from al5d_fw.firmware.common import (
     L3,
     L4,
 )
+from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, KinematicsConfig
 from al5d_fw.firmware.kinematic import (
     ARM_Q6,
     F32_ONE,
@@ -55,17 +63,18 @@ from al5d_fw.firmware.kinematic import (
     HALF_TURN,
     L3_Q6_F32,
     ONE_Q15,
-    QUARTER_TURN,
     REASONS,
     TRIANGLE_DEN_F32,
     TRIANGLE_SUM_Q12,
-    TURN_MASK,
 )
 from al5d_fw.firmware.pwm import CALIBRATION
 from al5d_fw.fixmath import sqrt_f32
 from al5d_fw.fixmath.atan2 import SAFE_LIMIT
 from al5d_fw.fixmath.blocks import BLOCK
 from al5d_fw.fixmath.c_int import c_div
+from al5d_fw.fixmath.sine import QUARTER_TURN, TURN_MASK
+from al5d_fw.user_c.runtime import UserCode, UserCodeError
+from al5d_fw.user_c.worker import ATAN_CODES, SINE_CODES, atan_name, sine_names
 
 Int8Array = npt.NDArray[np.int8]
 Int32Array = npt.NDArray[np.int32]
@@ -152,13 +161,37 @@ class VectorKinematics:
 
     ``workers``: threads for long inputs (blocks are independent; results do not depend
     on the number of workers). Default 1: on the shared 2-core development machine two
-    threads measured slower than one (benchmarks/bench_analysis.py).
+    threads measured slower than one (benchmarks/bench_analysis.py). A configuration with C
+    sources calls the user's routines in ``user`` (started here if not given, and then
+    ended by :meth:`close`; a context manager).
     """
 
-    def __init__(self, config: KinematicsConfig = DEFAULT_CONFIG, workers: int = 1) -> None:
+    def __init__(
+        self,
+        config: KinematicsConfig = DEFAULT_CONFIG,
+        workers: int = 1,
+        user: UserCode | None = None,
+    ) -> None:
         self.config = config
         self.workers = max(1, workers)
-        self._sin = sine_lut(config.sine, config.sine_table)
+        self._owned = UserCode(config) if config.uses_c and user is None else None
+        self.user = user if user is not None else self._owned
+        c = frozenset() if self.user is None else self.user.present
+        sin_name, cos_name = sine_names(config)
+        self._c_atan2 = atan_name(config) if atan_name(config) in c else None
+        self._c_sqrt = "twin_sqrt_f32" in c
+        self._c_inverse = "twin_kin_inverse" in c
+        self._c_forward = "twin_kin_forward" in c
+        self._c_pwm = "twin_pwm_match" in c
+        turn = np.arange(TURN_MASK + 1, dtype=np.int32)
+        self._sin = (
+            self._c_turn(sin_name) if sin_name in c else sine_lut(config.sine, config.sine_table)
+        )
+        self._cos = (
+            self._c_turn(cos_name)
+            if cos_name in c
+            else np.take(self._sin, (turn + QUARTER_TURN) & TURN_MASK)
+        )
         self._atan = atan_lut(config.atan, config.atan_table)
         self._round_angles = config.angles == "round"
         self._round_products = config.products == "round"
@@ -167,6 +200,29 @@ class VectorKinematics:
         every_int16 = np.arange(-32768, 32768, dtype=np.int32)
         self._pwm_lut = np.stack([self.match_values(j, every_int16) for j in range(6)])
 
+    def __enter__(self) -> VectorKinematics:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """End the user's child process if this object started it."""
+        if self._owned is not None:
+            self._owned.close()
+
+    def _call(self, method: str, *args: object, caller: str) -> Any:
+        """A batched call into the user's C (al5d_fw.user_c.worker)."""
+        assert self.user is not None
+        return self.user.call(method, *args, caller=caller)
+
+    def _c_turn(self, name: str) -> Int32Array:
+        """The user's sine or cosine ``name`` of every binary angle of one turn (int32)."""
+        turn = np.arange(TURN_MASK + 1, dtype=np.int16)
+        values = self._call("trig", name, turn, caller=name)
+        lut: Int32Array = values.astype(np.int32)
+        return lut
+
     # ------------------------------------------------------------ fixmath
 
     def sin(self, bam: Int32Array) -> Int32Array:
@@ -174,8 +230,9 @@ class VectorKinematics:
         return np.take(self._sin, bam & TURN_MASK)
 
     def cos(self, bam: Int32Array) -> Int32Array:
-        """Q15 cosine (int32): sin_q15((bam + 0x2000) & 0x7FFF), eq. 21."""
-        return np.take(self._sin, (bam + QUARTER_TURN) & TURN_MASK)
+        """Q15 cosine (int32) of binary angles of any sign: the configuration's cosine of
+        bam & 0x7FFF (the port's: sin_q15((bam + 0x2000) & 0x7FFF), eq. 21)."""
+        return np.take(self._cos, bam & TURN_MASK)
 
     def atan2(self, x: Int32Array, y: Int32Array) -> Int32Array:
         """atan2Lookup(x, y) (int32 binary angles 0..0x7FFF) of int32 vectors (x, y).
@@ -184,9 +241,14 @@ class VectorKinematics:
         t = floor(4096 y / x) (0..4095; exact in float64: 4096 y < 2^31 and x < 2^20 put
         the quotient at least 2^-32 relative from an integer unless it is one) and the
         tabulated step 6. |x| or |y| >= 2^19 raises ValueError, as the scalar routine.
+        The user's atan2Lookup, if the configuration has one, is called on the lanes.
         """
         if x.size and max(int(np.abs(x).max()), int(np.abs(y).max())) >= SAFE_LIMIT:
             raise ValueError("atan2_lookup: |x| and |y| must be below 2**19")
+        if self._c_atan2 is not None:
+            values = self._call("atan2", self._c_atan2, x, y, caller=self._c_atan2)
+            angle: Int32Array = values.astype(np.int32)
+            return angle
         axis = np.where(x >= 0, 0, HALF_TURN)
         below = y < 0
         xr, yr = np.where(below, -x, x), np.abs(y)
@@ -269,11 +331,33 @@ class VectorKinematics:
         reason = np.zeros(n, dtype=np.int8)
         q = np.zeros((n, 6), dtype=np.int32)
 
+        block = self._c_inverse_block if self._c_inverse else self._inverse_block
+
         def kernel(part: slice) -> None:
-            reason[part], q[part] = self._inverse_block([c[part] for c in cols], prev[part])
+            reason[part], q[part] = block([c[part] for c in cols], prev[part])
 
         self._blocks(kernel, n)
         return InverseResult(reason, q)
+
+    def _c_inverse_block(
+        self, cols: list[Int32Array], prev: Int32Array
+    ) -> tuple[Int8Array, Int32Array]:
+        """One block through the user's twin_kin_inverse: its status codes are the reason
+        codes (UserCodeError for one outside 0..9), q where the status is 0."""
+        poses = np.ascontiguousarray(np.stack(cols, axis=1))
+        config = self.config
+        codes = SINE_CODES[config.sine], ATAN_CODES[config.atan]
+        caller = "twin_kin_inverse"
+        status, q = self._call("inverse", poses, np.ascontiguousarray(prev), *codes, caller=caller)
+        bad = np.flatnonzero((status < 0) | (status > len(REASONS)))
+        if bad.size:
+            pose = [int(v) for v in poses[bad[0]]]
+            problem = (
+                f"returned status {int(status[bad[0]])} for pose {pose}, not 0..{len(REASONS)}"
+            )
+            raise UserCodeError(caller, problem)
+        q[status != REACHABLE] = 0
+        return status.astype(np.int8), q
 
     def _inverse_block(
         self, cols: list[Int32Array], prev: Int32Array
@@ -289,9 +373,13 @@ class VectorKinematics:
         x, y, z, alpha, beta, grip, prev = (a[lanes] for a in (x, y, z, alpha, beta, grip, prev))
         # q0 = atan2Lookup(x, y) as a signed binary angle; on the z axis the previous q0.
         on_z = (x == 0) & (y == 0)
-        q0_bam = signed_bam(self.atan2(x, y))
         if on_z.any():
+            q0_bam = np.empty_like(x)
             q0_bam[on_z] = self.cd_to_bam(prev[on_z])
+            off = ~on_z
+            q0_bam[off] = signed_bam(self.atan2(x[off], y[off]))
+        else:
+            q0_bam = signed_bam(self.atan2(x, y))
         c0, s0 = self.cos(q0_bam), self.sin(q0_bam)
         beta_bam = self.deg_to_bam(beta)
         cb, sb = self.cos(beta_bam), self.sin(beta_bam)
@@ -309,8 +397,8 @@ class VectorKinematics:
         )
         rho_sq = x13 * x13 + y13 * y13  # Q12 mm^2
         l_sq = rho_sq + z13 * z13
-        # arm_sqrt_f32((float)l_sq) fails exactly when l_sq == 0 (l_sq >= 0 is an integer).
-        at_shoulder = l_sq == 0
+        status, l_f = self._sqrt(l_sq.astype(np.float32))  # eq. 12, Q6 mm
+        at_shoulder = status != 0
         reason[lanes[at_shoulder]] = R_AT_SHOULDER
         cos_gamma = (TRIANGLE_SUM_Q12 - l_sq).astype(np.float32) / TRIANGLE_DEN_F32  # eq. 13
         too_far = cos_gamma < -F32_ONE
@@ -319,15 +407,14 @@ class VectorKinematics:
         reason[lanes[too_close & ~at_shoulder]] = R_TOO_CLOSE
         keep = ~(at_shoulder | too_far | too_close)
         lanes = lanes[keep]
-        rho_sq, l_sq, cos_gamma, z13, on_z, q0_bam, alpha, beta, grip, prev = (
-            a[keep] for a in (rho_sq, l_sq, cos_gamma, z13, on_z, q0_bam, alpha, beta, grip, prev)
+        rho_sq, l_f, cos_gamma, z13, on_z, q0_bam, alpha, beta, grip, prev = (
+            a[keep] for a in (rho_sq, l_f, cos_gamma, z13, on_z, q0_bam, alpha, beta, grip, prev)
         )
-        l_f = np.sqrt(l_sq.astype(np.float32))  # eq. 12, Q6 mm (l_sq > 0 here)
-        sin_gamma = sqrt_f32(F32_ONE - cos_gamma * cos_gamma)[1]
+        sin_gamma = self._sqrt(F32_ONE - cos_gamma * cos_gamma)[1]
         gamma = self._atan2_f32(cos_gamma, sin_gamma)  # eq. 14, 0..pi
         sin_delta = L3_Q6_F32 * sin_gamma / l_f  # eq. 16
-        delta = self._atan2_f32(sqrt_f32(F32_ONE - sin_delta * sin_delta)[1], sin_delta)
-        rho_q10 = f32_to_int32(sqrt_f32(rho_sq.astype(np.float32))[1] * F32_SIXTEEN)
+        delta = self._atan2_f32(self._sqrt(F32_ONE - sin_delta * sin_delta)[1], sin_delta)
+        rho_q10 = f32_to_int32(self._sqrt(rho_sq.astype(np.float32))[1] * F32_SIXTEEN)
         elevation = signed_bam(self.atan2(rho_q10, z13 * 16))
         joints = np.empty((len(lanes), 6), dtype=np.int32)
         joints[:, 0] = np.where(on_z, prev, self.bam_to_cd(q0_bam))
@@ -341,6 +428,15 @@ class VectorKinematics:
         ok = failed == REACHABLE
         q[lanes[ok]] = joints[ok]
         return reason, q
+
+    def _sqrt(self, v: F32Array) -> tuple[Int32Array, F32Array]:
+        """arm_sqrt_f32 of float32 lanes: (status, root); the user's if the C has one."""
+        if self._c_sqrt:
+            result: tuple[Int32Array, F32Array] = self._call(
+                "sqrt", np.ascontiguousarray(v), caller="twin_sqrt_f32"
+            )
+            return result
+        return sqrt_f32(v)
 
     def _atan2_f32(self, cos_f: F32Array, sin_f: F32Array) -> Int32Array:
         """Binary angle of float32 (cos, sin) pairs scaled to Q18 (atan_bits) and truncated."""
@@ -362,10 +458,21 @@ class VectorKinematics:
         cols = [np.ascontiguousarray(q[:, k]) for k in range(6)]
         out = np.empty((n, 6), dtype=np.int32)
 
+        block = self._c_forward_block if self._c_forward else self._forward_block
+
         def kernel(part: slice) -> None:
-            out[part] = self._forward_block([c[part] for c in cols])
+            out[part] = block([c[part] for c in cols])
 
         self._blocks(kernel, n)
+        return out
+
+    def _c_forward_block(self, cols: list[Int32Array]) -> Int32Array:
+        """One block through the user's twin_kin_forward, the poses stored into int16 as
+        the firmware's pose fields are."""
+        q = np.ascontiguousarray(np.stack(cols, axis=1))
+        code = SINE_CODES[self.config.sine]
+        pose = self._call("forward", q, code, caller="twin_kin_forward")
+        out: Int32Array = pose.astype(np.int16).astype(np.int32)
         return out
 
     def _forward_block(self, cols: list[Int32Array]) -> Int32Array:
@@ -391,10 +498,14 @@ class VectorKinematics:
         """PWM match counts of ``joint`` (0..5) at int16 ``values`` (centidegrees; mm for q5).
 
         Table 5, two segments: m_n + (a - a_n)(m_e - m_n) / (a_e - a_n), C truncation
-        (``pwm=nearest``: the quotient rounded half away from zero).
+        (``pwm=nearest``: the quotient rounded half away from zero); the user's
+        twin_pwm_match if the configuration's C has one.
         """
         cal = CALIBRATION[joint]
         a = _as_int32(values, -32768, 32767, "joint values")
+        if self._c_pwm:
+            out: Int32Array = self._call("pwm", joint, a, caller="twin_pwm_match")
+            return out
         high = a >= cal.neutral_value
         end_value = np.where(high, cal.high_value, cal.low_value)
         end_match = np.where(high, cal.high_match, cal.low_match)

@@ -10,15 +10,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from al5d_fw.user_c.options import CONFIG_HELP, add_build_arguments, add_c_arguments
+
 GRID_HELP = (
     "workspace grid: comma-separated AXIS=START:STOP:STEP or AXIS=VALUE, axes x, y, z (mm), "
     "alpha, beta (deg), grip (mm); unnamed axes keep the default "
     "x=-450:450:10,y=-450:450:10,z=-360:500:20,alpha=0,beta=-90:90:15,grip=22"
-)
-CONFIG_HELP = (
-    "kinematics configuration: comma-separated KEY=VALUE (sine, atan, sine-table=FILE, "
-    "atan-table=FILE, angles=round|truncate, products=round|floor, atan-bits=4..18, "
-    "pwm=truncate|nearest) or SINE/ATAN; 'default' is the firmware"
 )
 PROFILE_HELP = (
     "sine profile, or SINE/ATAN, e.g. cmsis-linear or cmsis-linear/nolerp "
@@ -46,7 +43,7 @@ def add_accuracy_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--atan-profile", choices=("lerp", "nolerp"), help="atan2 profile (default lerp)"
     )
-    parser.add_argument("--config", metavar="SPEC", help=CONFIG_HELP)
+    add_c_arguments(parser)
     parser.add_argument("--out-json", type=Path, metavar="FILE", help="write the JSON report here")
     parser.add_argument(
         "--maps",
@@ -69,6 +66,7 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--examples", type=int, default=10, metavar="N", help="changed poses listed (default 10)"
     )
+    add_build_arguments(parser.add_argument_group("the user's C (c= in a spec)"), cflags=False)
     scenario = parser.add_argument_group(
         "scenario mode", "run a scenario on the board under A and B and diff the two traces"
     )
@@ -98,7 +96,7 @@ def add_crosscheck_arguments(parser: argparse.ArgumentParser) -> None:
         "--cc", metavar="CC", help="C compiler command (default $CC, else gcc or cc on PATH)"
     )
     parser.add_argument(
-        "--cflags", default="", metavar="FLAGS", help="extra compiler flags, e.g. '-I include -DX'"
+        "--cflags", default="", metavar="FLAGS", help="extra compiler flags, e.g. --cflags -DX"
     )
     parser.add_argument(
         "--functions",

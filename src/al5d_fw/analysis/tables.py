@@ -1,8 +1,7 @@
-"""Lookup tables of the fixed-point routines as data: table files and whole-domain LUTs.
+"""Whole-domain lookup arrays of the fixed-point routines, for the vectorised kinematics.
 
-A firmware developer who changes the sine or the atan table wants the kinematics run on the
-new table. This module reads such a table from a file (:func:`load_table`) and turns a table,
-the firmware's or a user's, into the two lookup arrays the vectorised kinematics use:
+A table, the firmware's or a user's (:class:`~al5d_fw.fixmath.table_file.Table`, read from a
+table file), becomes the two lookup arrays the vectorised kinematics use:
 
 - :func:`sine_lut`: the Q15 sine of every binary angle of one turn, u = 0..0x7FFF (the
   kinematics only ever pass ``angle & 0x7FFF``), int32, computed with the steps of
@@ -14,23 +13,11 @@ For the firmware's own tables (``table=None``) both arrays are taken from al5d_f
 vectorised routines themselves, so they are bit-identical to the scalar port by construction;
 for a user's table the same array kernels run on that table (fixmath's sin_q15_on_table and
 atan_table_step).
-
-Table file format (docs/fixed-point.md, "Table files"): UTF-8 text holding the integers of the
-table in index order, decimal (``-804``) or hexadecimal (``0x8000``), separated by whitespace
-and/or commas; ``#`` or ``//`` starts a comment to the end of the line. If the text holds a
-``{``, only what lies between the first ``{`` and the last ``}`` counts, so a C array
-definition (``static const int16_t S[259] = { ... };``) can be used as it is. The count must be
-the table's length (259 for ``cmsis-cubic``, 513 for ``cmsis-linear``, 130 for the atan
-table) and every value must fit the C type (int16 for sines, uint16 for atan).
 """
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -38,83 +25,14 @@ import numpy.typing as npt
 from al5d_fw.fixmath import AtanProfile, SineProfile, atan2_lookup, sin_q15
 from al5d_fw.fixmath.atan2 import atan_table_step
 from al5d_fw.fixmath.sine import sin_q15_on_table
+from al5d_fw.fixmath.table_file import Table
 
 Int32Array = npt.NDArray[np.int32]
-
-TableKind = Literal["cmsis-cubic", "cmsis-linear", "atan"]
-TABLE_LENGTHS: dict[str, int] = {"cmsis-cubic": 259, "cmsis-linear": 513, "atan": 130}
-"""Entries per table: S[0..258], M[0..512], T[0..129] (T[129] is never read)."""
-TABLE_RANGES: dict[str, tuple[int, int]] = {
-    "cmsis-cubic": (-32768, 32767),
-    "cmsis-linear": (-32768, 32767),
-    "atan": (0, 65535),
-}
-"""Inclusive value range of each table's C element type (int16_t, uint16_t)."""
 
 TURN = 1 << 15
 """Binary angles of one turn (the sine LUT's length)."""
 ATAN_STEPS = 4096
 """t = floor(4096 y / x) takes 0..4095 (the atan LUT's length)."""
-
-_TOKEN = re.compile(r"[-+]?(?:0[xX][0-9a-fA-F]+|[0-9]+)")
-_COMMENT = re.compile(r"(#|//).*$")
-_IGNORED = str.maketrans({"{": " ", "}": " ", ";": " ", ",": " "})
-
-
-class TableFileError(ValueError):
-    """A table file that cannot be used; the message names the file and, if any, the line."""
-
-
-@dataclass(frozen=True, slots=True)
-class Table:
-    """A user-supplied lookup table: ``values`` in index order, ``source`` where it came from."""
-
-    kind: TableKind
-    values: tuple[int, ...]
-    source: str
-
-
-def parse_table(text: str, kind: TableKind, source: str = "<text>") -> Table:
-    """The table of ``kind`` in ``text`` (the table file format); TableFileError if invalid."""
-    low, high = TABLE_RANGES[kind]
-    values: list[int] = []
-    for number, raw in enumerate(_inside_braces(text).splitlines(), start=1):
-        for token in raw.translate(_IGNORED).split():
-            if not _TOKEN.fullmatch(token):
-                raise TableFileError(f"{source}, line {number}: {token!r} is not an integer")
-            value = int(token, 0)
-            if not low <= value <= high:
-                raise TableFileError(
-                    f"{source}, line {number}: {value} is outside {low}..{high} "
-                    f"(the {kind} table's element type)"
-                )
-            values.append(value)
-    want = TABLE_LENGTHS[kind]
-    if len(values) != want:
-        raise TableFileError(f"{source}: {len(values)} values, the {kind} table has {want}")
-    return Table(kind, tuple(values), source)
-
-
-def _inside_braces(text: str) -> str:
-    """``text`` without comments and, if it has a ``{``, without everything outside the
-    first ``{`` and the last ``}`` (a C declaration around the initializer); line breaks
-    are kept, so line numbers stay right."""
-    code = "\n".join(_COMMENT.sub("", line) for line in text.splitlines())
-    first, last = code.find("{"), code.rfind("}")
-    if first < 0:
-        return code
-    stop = last if last > first else len(code)
-    outside = re.compile(r"[^\n]")
-    return outside.sub(" ", code[:first]) + code[first:stop] + outside.sub(" ", code[stop:])
-
-
-def load_table(path: Path | str, kind: TableKind) -> Table:
-    """Read a table file (see the module docstring); TableFileError with a clear message."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise TableFileError(f"{path}: cannot read the table file: {error}") from error
-    return parse_table(text, kind, str(path))
 
 
 def sine_on_table(table: Table, x: Int32Array) -> Int32Array:

@@ -126,6 +126,24 @@ def bam_to_cd(bam: int) -> int:
     return (bam * 1125 + 512) >> 10
 
 
+def cd_to_bam_truncated(cd: int) -> int:
+    """:func:`cd_to_bam` without its rounding term (knob ``angles=truncate``): C
+    cd * 2048 / 2250, truncated toward zero; the same int32 bound."""
+    if not -CD_LIMIT < cd < CD_LIMIT:
+        raise ValueError(f"{cd} centidegrees: cd * 2048 overflows int32")
+    return c_div(cd * 2048, 2250)
+
+
+def deg_to_bam_truncated(deg: int) -> int:
+    """:func:`deg_to_bam` without its rounding term (``angles=truncate``): C deg * 8192 / 90."""
+    return c_div(deg * 8192, 90)
+
+
+def bam_to_cd_truncated(bam: int) -> int:
+    """:func:`bam_to_cd` without its rounding term (``angles=truncate``): (bam * 1125) >> 10."""
+    return (bam * 1125) >> 10
+
+
 class Mode(enum.Enum):
     """MainControlTask's mode (thesis Fig. 22), set by SerialCOMTask before SemaphoreCOM."""
 

@@ -16,7 +16,8 @@ z-axis rule.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -32,24 +33,13 @@ from al5d_fw.firmware.common import (
     L4,
     JointAngles,
     Pose,
-    bam_to_cd,
-    cd_to_bam,
     cd_to_deg,
-    deg_to_bam,
 )
-from al5d_fw.fixmath import (
-    AtanProfile,
-    SineProfile,
-    atan2_lookup_kernel,
-    sin_q15_kernel,
-    sqrt_f32,
-)
+from al5d_fw.firmware.fixed_point import DEFAULT_ROUTINES, Routines
+from al5d_fw.firmware.pwm import joint_matches
 from al5d_fw.fixmath.c_int import f32_to_int32
+from al5d_fw.fixmath.sine import TURN_MASK
 
-TURN_MASK = 0x7FFF
-"""Reduces a binary angle to one turn, as the sine needs (inputs 0..0x7FFF)."""
-QUARTER_TURN = 0x2000
-"""pi / 2 as a binary angle."""
 HALF_TURN = 0x4000
 """pi as a binary angle."""
 ONE_Q15 = 1 << 15
@@ -69,8 +59,6 @@ F32_MINUS_ONE = np.float32(-1.0)
 F32_SIXTEEN = np.float32(16.0)
 """Q6 -> Q10 for the atan2Lookup arguments of the elevation (exact: a power of 2; the
 largest, sqrt(2) 331 mm, is 479 349 < 2**19)."""
-F32_Q18 = np.float32(1 << 18)
-"""Scale of a float32 fraction to Q18 atan2Lookup arguments (exact; 1.0 -> 2**18 < 2**19)."""
 
 REASON_GRIP = "grip outside 7..37 mm"
 REASON_AT_SHOULDER = "out of reach: wrist point at the shoulder (l = 0)"
@@ -94,28 +82,6 @@ REASONS: tuple[str, ...] = (
 
 
 @dataclass(frozen=True, slots=True)
-class MathProfile:
-    """Which sine and atan2 variants the kinematics run on (see al5d_fw.fixmath).
-
-    The scalar kernels of both are resolved once, at construction (an unknown profile name
-    is refused there).
-    """
-
-    sine: SineProfile = "cmsis-cubic"
-    atan: AtanProfile = "lerp"
-    sin: Callable[[int], int] = field(init=False, repr=False, compare=False)
-    atan2: Callable[[int, int], int] = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "sin", sin_q15_kernel(self.sine))
-        object.__setattr__(self, "atan2", atan2_lookup_kernel(self.atan))
-
-
-DEFAULT_PROFILE = MathProfile()
-"""The thesis's library: CMSIS-DSP V1.4.1 cubic sine, interpolating atan2Lookup."""
-
-
-@dataclass(frozen=True, slots=True)
 class Unreachable:
     """An inverse kinematics failure; ``reason`` is the LOGGER text (one of REASONS)."""
 
@@ -127,17 +93,12 @@ def signed_bam(bam: int) -> int:
     return bam - ((bam & HALF_TURN) << 1)
 
 
-def _cos_sin(bam: int, sin: Callable[[int], int]) -> tuple[int, int]:
-    """(cos, sin) in Q15 of a binary angle of any sign, each reduced to one turn first.
-
-    cos(x) = sin(x + pi/2) (thesis eq. 21), the rule of fixmath.cos_q15 in both profiles.
-    """
-    return sin((bam + QUARTER_TURN) & TURN_MASK), sin(bam & TURN_MASK)
-
-
-def _atan2_f32(cos_f: np.float32, sin_f: np.float32, atan2: Callable[[int, int], int]) -> int:
-    """Binary angle of a float32 (cos, sin) pair, both scaled to Q18 and truncated."""
-    return atan2(f32_to_int32(cos_f * F32_Q18), f32_to_int32(sin_f * F32_Q18))
+def _atan2_f32(
+    cos_f: np.float32, sin_f: np.float32, atan2: Callable[[int, int], int], scale: np.float32
+) -> int:
+    """Binary angle of a float32 (cos, sin) pair, both scaled (Q18 in the firmware) and
+    truncated."""
+    return atan2(f32_to_int32(cos_f * scale), f32_to_int32(sin_f * scale))
 
 
 _RANGE_CHECKS = tuple(
@@ -155,31 +116,35 @@ def check_joint_ranges(q: JointAngles) -> str | None:
 
 
 def inverse_kinematics(
-    pose: Pose, previous_q0: int, profile: MathProfile = DEFAULT_PROFILE
+    pose: Pose, previous_q0: int, routines: Routines = DEFAULT_ROUTINES
 ) -> JointAngles | Unreachable:
     """Joint angles (centidegrees; q5 in mm) of a wire pose (int16 mm and degrees).
 
     ``previous_q0`` (centidegrees) is kept for a target on the z axis (x == y == 0).
     Returns :class:`Unreachable` with the LOGGER reason when the target cannot be reached.
+    ``routines``: the configuration's (al5d_fw.firmware.fixed_point; default the firmware's).
     """
     x, y, z = pose.x, pose.y, pose.z
     if not GRIP_MIN <= pose.grip <= GRIP_MAX:
         return Unreachable(REASON_GRIP)
-    sine, atan = profile.sin, profile.atan2
+    r = routines
+    sin, cos, atan, sqrt, half = r.sin, r.cos, r.atan2, r.sqrt, r.rounding
     on_z_axis = x == 0 and y == 0
-    q0_bam = cd_to_bam(previous_q0) if on_z_axis else signed_bam(atan(x, y))
-    c0, s0 = _cos_sin(q0_bam, sine)
-    cb, sb = _cos_sin(deg_to_bam(pose.beta), sine)
+    q0_bam = r.cd_to_bam(previous_q0) if on_z_axis else signed_bam(atan(x, y))
+    u0 = q0_bam & TURN_MASK
+    c0, s0 = cos(u0), sin(u0)
+    ub = r.deg_to_bam(pose.beta) & TURN_MASK
+    cb, sb = cos(ub), sin(ub)
     # Wrist point (joint 3) relative to the shoulder (joint 1), Q6 mm, eq. 11.
-    reach_q7 = (L4 * cb + L1 * ONE_Q15 + (1 << 7)) >> 8  # l4 cos(beta) + l1, Q7 mm
-    x13 = x * 64 - ((reach_q7 * c0 + (1 << 15)) >> 16)
-    y13 = y * 64 - ((reach_q7 * s0 + (1 << 15)) >> 16)
-    z13 = z * 64 + ((L4 * sb + (1 << 8)) >> 9) - L0 * 64
+    reach_q7 = (L4 * cb + L1 * ONE_Q15 + (half << 7)) >> 8  # l4 cos(beta) + l1, Q7 mm
+    x13 = x * 64 - ((reach_q7 * c0 + (half << 15)) >> 16)
+    y13 = y * 64 - ((reach_q7 * s0 + (half << 15)) >> 16)
+    z13 = z * 64 + ((L4 * sb + (half << 8)) >> 9) - L0 * 64
     if abs(x13) > ARM_Q6 or abs(y13) > ARM_Q6 or abs(z13) > ARM_Q6:
         return Unreachable(REASON_TOO_FAR)  # and the squares below stay in int32
     rho_sq = x13 * x13 + y13 * y13  # Q12 mm^2
     l_sq = rho_sq + z13 * z13
-    status, l_f = sqrt_f32(np.float32(l_sq))  # eq. 12, l in Q6 mm
+    status, l_f = sqrt(np.float32(l_sq))  # eq. 12, l in Q6 mm
     if status != 0:
         return Unreachable(REASON_AT_SHOULDER)
     cos_gamma = np.float32(TRIANGLE_SUM_Q12 - l_sq) / TRIANGLE_DEN_F32  # eq. 13
@@ -189,12 +154,14 @@ def inverse_kinematics(
         return Unreachable(REASON_TOO_CLOSE)
     # A zero argument of the square roots below is the exact limit (gamma = 0 or pi,
     # delta = pi/2, wrist above the shoulder): arm_sqrt_f32's 0.0 output is then right.
-    sin_gamma = sqrt_f32(F32_ONE - cos_gamma * cos_gamma)[1]
-    gamma = _atan2_f32(cos_gamma, sin_gamma, atan)  # eq. 14, 0..pi
+    scale = r.atan_scale
+    sin_gamma = sqrt(F32_ONE - cos_gamma * cos_gamma)[1]
+    gamma = _atan2_f32(cos_gamma, sin_gamma, atan, scale)  # eq. 14, 0..pi
     sin_delta = L3_Q6_F32 * sin_gamma / l_f  # eq. 16
-    delta = _atan2_f32(sqrt_f32(F32_ONE - sin_delta * sin_delta)[1], sin_delta, atan)
-    rho_q10 = f32_to_int32(sqrt_f32(np.float32(rho_sq))[1] * F32_SIXTEEN)
+    delta = _atan2_f32(sqrt(F32_ONE - sin_delta * sin_delta)[1], sin_delta, atan, scale)
+    rho_q10 = f32_to_int32(sqrt(np.float32(rho_sq))[1] * F32_SIXTEEN)
     elevation = signed_bam(atan(rho_q10, z13 * 16))
+    bam_to_cd = r.bam_to_cd
     q0 = previous_q0 if on_z_axis else bam_to_cd(q0_bam)
     q1 = bam_to_cd(-(elevation + delta))  # eq. 17, with the sign the OCR lost
     q2 = bam_to_cd(HALF_TURN - gamma)  # eq. 15
@@ -204,25 +171,71 @@ def inverse_kinematics(
     return joints if reason is None else Unreachable(reason)
 
 
-def forward_kinematics(q: JointAngles, profile: MathProfile = DEFAULT_PROFILE) -> Pose:
+def forward_kinematics(q: JointAngles, routines: Routines = DEFAULT_ROUTINES) -> Pose:
     """The XYZABG pose (int16 mm and degrees) of joint angles in centidegrees (q5 in mm).
 
     Eq. 8-9: sums of Q15 products in Q15 mm, x and y through Q7 mm, rounded half up to mm;
     beta = q1 + q2 + q3 and alpha = q4 rounded half away from zero to degrees.
     """
-    sine = profile.sin
-    c0, s0 = _cos_sin(cd_to_bam(q.q0), sine)
-    c1, s1 = _cos_sin(cd_to_bam(q.q1), sine)
-    c12, s12 = _cos_sin(cd_to_bam(q.q1 + q.q2), sine)
+    r = routines
+    sin, cos, cd_to_bam, half = r.sin, r.cos, r.cd_to_bam, r.rounding
+    u0 = cd_to_bam(q.q0) & TURN_MASK
+    u1 = cd_to_bam(q.q1) & TURN_MASK
+    u12 = cd_to_bam(q.q1 + q.q2) & TURN_MASK
     beta = q.q1 + q.q2 + q.q3
-    c123, s123 = _cos_sin(cd_to_bam(beta), sine)
-    r_q7 = (L1 * ONE_Q15 + L3 * c12 + L2 * c1 + L4 * c123) >> 8
-    z_q15 = L0 * ONE_Q15 - L3 * s12 - L2 * s1 - L4 * s123
+    u123 = cd_to_bam(beta) & TURN_MASK
+    r_q7 = (L1 * ONE_Q15 + L3 * cos(u12) + L2 * cos(u1) + L4 * cos(u123)) >> 8
+    z_q15 = L0 * ONE_Q15 - L3 * sin(u12) - L2 * sin(u1) - L4 * sin(u123)
     return Pose(
-        x=(((r_q7 * c0) >> 15) + 64) >> 7,
-        y=(((r_q7 * s0) >> 15) + 64) >> 7,
-        z=(z_q15 + (1 << 14)) >> 15,
+        x=(((r_q7 * cos(u0)) >> 15) + (half << 6)) >> 7,
+        y=(((r_q7 * sin(u0)) >> 15) + (half << 6)) >> 7,
+        z=(z_q15 + (half << 14)) >> 15,
         alpha=cd_to_deg(q.q4),
         beta=cd_to_deg(beta),
         grip=q.q5,
     )
+
+
+class Kinematics(Protocol):
+    """kinematic.c and the angle -> match conversion of pwm.c as the firmware is linked with
+    them: the port (:class:`PortKinematics`) or a user's C (al5d_fw.user_c)."""
+
+    def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
+        """Inverse kinematics (:func:`inverse_kinematics`)."""
+
+    def forward(self, q: JointAngles) -> Pose:
+        """Forward kinematics (:func:`forward_kinematics`)."""
+
+    def matches(self, q: JointAngles) -> tuple[int, ...]:
+        """Match counts MR1..MR6 of joint angles (pwm.joint_matches)."""
+
+    def reset(self) -> None:
+        """A system reset: code with static state starts again."""
+
+    def close(self) -> None:
+        """Release what the implementation holds (a child process)."""
+
+
+@dataclass(frozen=True, slots=True)
+class PortKinematics:
+    """The port's kinematics on one configuration's routines (no state, nothing to close)."""
+
+    routines: Routines = DEFAULT_ROUTINES
+
+    def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
+        """Inverse kinematics (:func:`inverse_kinematics`)."""
+        return inverse_kinematics(pose, previous_q0, self.routines)
+
+    def forward(self, q: JointAngles) -> Pose:
+        """Forward kinematics (:func:`forward_kinematics`)."""
+        return forward_kinematics(q, self.routines)
+
+    def matches(self, q: JointAngles) -> tuple[int, ...]:
+        """Match counts MR1..MR6 of joint angles (pwm.joint_matches)."""
+        return joint_matches(q, self.routines.match_value)
+
+    def reset(self) -> None:
+        """Nothing to do: the port keeps no state."""
+
+    def close(self) -> None:
+        """Nothing to do."""

@@ -17,8 +17,9 @@ from types import MappingProxyType
 from typing import NoReturn, TypeVar
 
 from al5d_fw.firmware.common import START_JOINTS, START_POSE, Pose, SharedState
-from al5d_fw.firmware.kinematic import DEFAULT_PROFILE as DEFAULT_MATH
-from al5d_fw.firmware.kinematic import MathProfile
+from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG as DEFAULT_MATH
+from al5d_fw.firmware.fixed_point import KinematicsConfig, port_routines
+from al5d_fw.firmware.kinematic import Kinematics, PortKinematics
 from al5d_fw.firmware.led import LED_Init, LEDTask
 from al5d_fw.firmware.pwm import NEUTRAL_MATCHES, PWM_Init, vSpeedControlTimerCallback
 from al5d_fw.firmware.robot_control import AutModeTask, MainControlTask
@@ -45,7 +46,8 @@ class FirmwareConfig:
     - ``heap_calibration_bytes``: the start-up allocation calibrated to Fig. 28's 3008 bytes
       (FREERTOS.md DECISION; 0 shows the bare figure, 3832).
     - ``serial_queue_length``: xSerialReceive items (1 byte each).
-    - ``math``: the sine and atan2 variants of the kinematics.
+    - ``math``: the fixed-point configuration of the kinematics (profiles, tables, knobs,
+      the user's C: al5d_fw.firmware.fixed_point).
     - ``start_pose``: the start position (REFERENCE.md 4); ``start_speed``: percent.
     - ``speed_timer_period``: SpeedControlTimer period, ticks; ``led_period``: LEDTask
       wake-up period, ticks; ``pause_poll``: how often a paused AutModeTask looks again, ticks.
@@ -61,7 +63,7 @@ class FirmwareConfig:
     stack_profile: Mapping[str, int] = field(default_factory=lambda: FIG28_STACK_PROFILE)
     heap_calibration_bytes: int = 816
     serial_queue_length: int = 32
-    math: MathProfile = DEFAULT_MATH
+    math: KinematicsConfig = DEFAULT_MATH
     start_pose: Pose = START_POSE
     start_speed: int = 30
     speed_timer_period: int = 20
@@ -106,7 +108,9 @@ class Firmware:
     """One boot of the firmware: configuration, hardware, kernel objects and the globals.
 
     The attributes keep the C names: ``xMutex``, ``SemaphoreCOM``, ``SemaphoreStartAut``,
-    ``xSerialReceive``; ``g`` is :class:`SharedState`; ``tasks`` the task handles.
+    ``xSerialReceive``; ``g`` is :class:`SharedState`; ``tasks`` the task handles;
+    ``kinematics`` is kinematic.c and pwm.c's angle -> match conversion as linked: the port
+    on ``config.math``, or the user's C (al5d_fw.user_c).
     """
 
     def __init__(
@@ -116,11 +120,13 @@ class Firmware:
         config: FirmwareConfig,
         profile: WireProfile,
         objects: tuple[Queue, Queue, Queue, Queue],
+        kinematics: Kinematics,
     ) -> None:
         self.kernel = kernel
         self.hw = hw
         self.config = config
         self.profile = profile
+        self.kinematics = kinematics
         self.xMutex, self.SemaphoreCOM, self.SemaphoreStartAut, self.xSerialReceive = objects
         self.g = SharedState(
             pose=config.start_pose,
@@ -147,11 +153,18 @@ def main(
     hw: Hardware,
     config: FirmwareConfig = DEFAULT_CONFIG,
     profile: WireProfile = DEFAULT_PROFILE,
+    kinematics: Kinematics | None = None,
 ) -> Firmware:
     """Start-up in the order of Fig. 21, ending with vTaskStartScheduler; the firmware.
 
-    Takes no virtual time: the first task runs at the cycle the kernel's clock shows.
+    ``kinematics``: the linked kinematics (default: the port on ``config.math``, which must
+    then name no C sources: the board opens those, al5d_fw.user_c). Takes no virtual time:
+    the first task runs at the cycle the kernel's clock shows.
     """
+    if kinematics is None:
+        if config.math.uses_c:
+            raise ValueError("a C configuration needs its kinematics opened (al5d_fw.user_c)")
+        kinematics = PortKinematics(port_routines(config.math))
     objects = (
         _created("xMutex", kernel.mutex_create("xMutex")),
         _created("SemaphoreCOM", kernel.semaphore_create_binary("SemaphoreCOM")),
@@ -162,7 +175,7 @@ def main(
     )
     if config.heap_calibration_bytes:
         _created("calibration", kernel.heap.malloc(config.heap_calibration_bytes))
-    fw = Firmware(kernel, hw, config, profile, objects)
+    fw = Firmware(kernel, hw, config, profile, objects, kinematics)
     PWM_Init(fw)
     LED_Init(fw)
     UART_Init(fw)

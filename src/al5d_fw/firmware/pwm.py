@@ -19,6 +19,7 @@ product fits int32 for any int16 input, and the result is within 1 count of the 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
 from al5d_fw.firmware.common import JointAngles, LedState, SpeedMode
@@ -65,20 +66,42 @@ CALIBRATION: tuple[Calibration, ...] = (
 """Table 5, joints q0..q5 (thesis 6.7.2)."""
 
 
-def match_value(joint: int, value: int) -> int:
-    """PWM match count of ``joint`` (0..5) at ``value`` (centidegrees; mm for the gripper)."""
+def _segment(joint: int, value: int) -> tuple[int, int, int]:
+    """(m_n, (a - a_n)(m_e - m_n), a_e - a_n) of the Table 5 segment that holds ``value``."""
     cal = CALIBRATION[joint]
     if value >= cal.neutral_value:
         end_value, end_match = cal.high_value, cal.high_match
     else:
         end_value, end_match = cal.low_value, cal.low_match
     offset = (value - cal.neutral_value) * (end_match - cal.neutral_match)
-    return cal.neutral_match + c_div(offset, end_value - cal.neutral_value)
+    return cal.neutral_match, offset, end_value - cal.neutral_value
 
 
-def joint_matches(q: JointAngles) -> tuple[int, ...]:
-    """Match counts of all six servos (MR1..MR6) for joint angles q (centidegrees, mm)."""
-    return tuple(match_value(joint, value) for joint, value in enumerate(q))
+def match_value(joint: int, value: int) -> int:
+    """PWM match count of ``joint`` (0..5) at ``value`` (centidegrees; mm for the gripper)."""
+    neutral, offset, span = _segment(joint, value)
+    return neutral + c_div(offset, span)
+
+
+def match_value_nearest(joint: int, value: int) -> int:
+    """:func:`match_value` with the quotient rounded half away from zero instead of C's
+    truncation (knob ``pwm=nearest``)."""
+    neutral, offset, span = _segment(joint, value)
+    return neutral + _div_half_away(offset, span)
+
+
+def _div_half_away(a: int, b: int) -> int:
+    """a / b rounded half away from zero, in integers: (2|a| + |b|) / (2|b|), signed."""
+    q = (2 * abs(a) + abs(b)) // (2 * abs(b))
+    return -q if (a < 0) != (b < 0) else q
+
+
+def joint_matches(
+    q: JointAngles, match: Callable[[int, int], int] = match_value
+) -> tuple[int, ...]:
+    """Match counts of all six servos (MR1..MR6) for joint angles q (centidegrees, mm);
+    ``match`` is the conversion of one joint (the firmware's, or a configuration's)."""
+    return tuple(match(joint, value) for joint, value in enumerate(q))
 
 
 def speed_counts(percent: int) -> int:

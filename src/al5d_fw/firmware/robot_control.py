@@ -44,14 +44,8 @@ from al5d_fw.firmware.common import (
     Pose,
     SpeedMode,
 )
-from al5d_fw.firmware.kinematic import (
-    REASON_GRIP,
-    Unreachable,
-    check_joint_ranges,
-    forward_kinematics,
-    inverse_kinematics,
-)
-from al5d_fw.firmware.pwm import joint_matches, speed_counts
+from al5d_fw.firmware.kinematic import REASON_GRIP, Unreachable, check_joint_ranges
+from al5d_fw.firmware.pwm import speed_counts
 from al5d_fw.firmware.serial_com import SendPacket
 from al5d_fw.fixmath.c_int import c_div
 from al5d_fw.protocol import Angles, Logger, ProgramCommand
@@ -124,7 +118,7 @@ def SetTargets(  # noqa: N802
     arrival. Any other new target cancels a pending switch-off (:func:`_StoreTargets`).
     Returns e_max, the largest distance in PWM counts from the actual values.
     """
-    matches = joint_matches(q)
+    matches = fw.kinematics.matches(q)
     yield fw.kernel.compute(fw.config.angles_to_pwm_cycles)
     g = fw.g
     yield fw.xMutex.take(PORT_MAX_DELAY)
@@ -146,7 +140,7 @@ def SetAutoTargets(  # noqa: N802
 ) -> Generator[KernelCall, Any, int | None]:
     """A program command's targets (FIRSTMULTI) at ``speed`` percent, stored only while the
     run goes on (:func:`_RunGoesOn`); e_max in PWM counts, None when they were dropped."""
-    matches = joint_matches(q)
+    matches = fw.kinematics.matches(q)
     yield fw.kernel.compute(fw.config.angles_to_pwm_cycles)
     yield fw.xMutex.take(PORT_MAX_DELAY)
     e_max = None
@@ -177,7 +171,7 @@ def InverseKinematics(  # noqa: N802
     fw: Firmware, pose: Pose, previous_q0: int
 ) -> Generator[KernelCall, Any, JointAngles | Unreachable]:
     """kinematic.c's inverse kinematics with its CPU time (105 us)."""
-    result = inverse_kinematics(pose, previous_q0, fw.config.math)
+    result = fw.kinematics.inverse(pose, previous_q0)
     yield fw.kernel.compute(fw.config.ik_cycles)
     return result
 
@@ -214,7 +208,7 @@ def MoveAngles(fw: Firmware, q: JointAngles) -> TaskBody:  # noqa: N802
         yield from ReportUnreachable(fw, reason)
         return
     yield from SetTargets(fw, q, multi=False)
-    pose = forward_kinematics(q, fw.config.math)
+    pose = fw.kinematics.forward(q)
     yield fw.kernel.compute(fw.config.fk_cycles)
     yield fw.xMutex.take(PORT_MAX_DELAY)
     fw.g.pose = pose

@@ -11,7 +11,7 @@ such inputs raise ValueError instead of guessing what the overflow would give.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Literal, overload
 
 import numpy as np
@@ -60,32 +60,34 @@ def _check_array_domain(x: npt.NDArray[np.integer], y: npt.NDArray[np.integer]) 
         raise _domain_error(int(x.flat[bad]), int(y.flat[bad]))
 
 
-def _atan2_scalar(x: int, y: int, lerp: bool) -> int:
-    if y == 0:
-        return 0 if x >= 0 else HALF_TURN
-    octant = 0
-    if y < 0:
-        x, y = -x, -y
-        octant += 4
-    if x <= 0:
-        x, y = y, -x
-        octant += 2
-    if x <= y:
-        x, y = x + y, y - x
-        octant += 1
-    t = (y << 12) // x  # both operands are non-negative: floor equals C's truncation
-    i, h = t >> 5, t & 31
-    v = ATAN_LIST[i]
-    if lerp:
-        v += ((ATAN_LIST[i + 1] - v) * h) >> 5
-    return OCTANT * octant + (v >> 3)
+ATAN_TABLE_LENGTH = 130
+"""Entries of the atan table T[0..129] (T[129] is never read)."""
 
 
-def _checked_kernel(lerp: bool) -> Callable[[int, int], int]:
+def _checked_kernel(lerp: bool, table: Sequence[int] = ATAN_LIST) -> Callable[[int, int], int]:
+    """Steps 1-6 on two Python ints with the table ``table``; the domain is checked."""
+
     def atan2_scalar(x: int, y: int) -> int:
         if abs(x) >= SAFE_LIMIT or abs(y) >= SAFE_LIMIT:
             raise _domain_error(x, y)
-        return _atan2_scalar(x, y, lerp)
+        if y == 0:
+            return 0 if x >= 0 else HALF_TURN
+        octant = 0
+        if y < 0:
+            x, y = -x, -y
+            octant += 4
+        if x <= 0:
+            x, y = y, -x
+            octant += 2
+        if x <= y:
+            x, y = x + y, y - x
+            octant += 1
+        t = (y << 12) // x  # both operands are non-negative: floor equals C's truncation
+        i, h = t >> 5, t & 31
+        v = table[i]
+        if lerp:
+            v += ((table[i + 1] - v) * h) >> 5
+        return OCTANT * octant + (v >> 3)
 
     return atan2_scalar
 
@@ -96,14 +98,22 @@ _SCALAR_KERNELS: dict[str, Callable[[int, int], int]] = {
 }
 
 
-def atan2_lookup_kernel(profile: AtanProfile = "lerp") -> Callable[[int, int], int]:
+def atan2_lookup_kernel(
+    profile: AtanProfile = "lerp", table: Sequence[int] | None = None
+) -> Callable[[int, int], int]:
     """The scalar atan2Lookup of one profile, for ported code that resolves it once.
 
     The kernel takes two Python ints (the domain is still checked) and skips the type and
-    profile dispatch of :func:`atan2_lookup`, whose scalar path calls the same kernel.
+    profile dispatch of :func:`atan2_lookup`, whose scalar path calls the same kernel. With
+    ``table`` (130 uint16 entries, e.g. a user's table file) it runs the same steps on that
+    table, as :func:`atan_table_step` does for arrays.
     """
-    _check_profile(profile)
-    return _SCALAR_KERNELS[profile]
+    lerp = _check_profile(profile)
+    if table is None:
+        return _SCALAR_KERNELS[profile]
+    if len(table) != ATAN_TABLE_LENGTH:
+        raise ValueError(f"the atan table has {ATAN_TABLE_LENGTH} entries, not {len(table)}")
+    return _checked_kernel(lerp, tuple(table))
 
 
 def _atan2_array(x: Int32Array, y: Int32Array, lerp: bool) -> Uint16Array:

@@ -15,7 +15,7 @@ renderings of the same integer steps and agree bit for bit on every int16 input.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Literal, overload
 
 import numpy as np
@@ -84,14 +84,22 @@ are computed once per remainder (index r + 127), for the scalar and the array pa
 _CUBIC_WEIGHT_ARRAYS = tuple(np.array(w, dtype=np.int32) for w in zip(*_CUBIC_WEIGHTS, strict=True))
 
 
-def _sin_cubic_scalar(x: int) -> int:
-    """FIXMATH.md 1 on one int16 angle; intermediates fit in int32 as in the C."""
-    n0 = -((-x) >> 7) if x < 0 else x >> 7  # tdiv(x, 128): truncation toward zero
-    wa, wb, wc, wd = _CUBIC_WEIGHTS[x - (n0 << 7) + 127]
-    n = n0 if n0 > 0 else 0  # V1.4.1 index clamp
-    s = SINE_CUBIC_LIST
-    acc = (s[n] * wa + s[n + 1] * wb + s[n + 2] * wc + s[n + 3] * wd) >> 15
-    return -32768 if acc < -32768 else 32767 if acc > 32767 else acc
+def _cubic_kernel(s: Sequence[int]) -> Callable[[int], int]:
+    """FIXMATH.md 1 on one int16 angle with the 259-entry table ``s``; intermediates fit
+    in int32 as in the C."""
+    weights = _CUBIC_WEIGHTS
+
+    def sin_cubic(x: int) -> int:
+        n0 = -((-x) >> 7) if x < 0 else x >> 7  # tdiv(x, 128): truncation toward zero
+        wa, wb, wc, wd = weights[x - (n0 << 7) + 127]
+        n = n0 if n0 > 0 else 0  # V1.4.1 index clamp
+        acc = (s[n] * wa + s[n + 1] * wb + s[n + 2] * wc + s[n + 3] * wd) >> 15
+        return -32768 if acc < -32768 else 32767 if acc > 32767 else acc
+
+    return sin_cubic
+
+
+_sin_cubic_scalar = _cubic_kernel(SINE_CUBIC_LIST)
 
 
 def _sin_cubic_array(
@@ -110,13 +118,20 @@ def _sin_cubic_array(
     return result
 
 
-def _sin_linear_scalar(u: int) -> int:
-    """FIXMATH.md 2 on an angle already reduced to 0..0x7FFF."""
-    m = SINE_LINEAR_LIST
-    i = u >> 6
-    f = (u & 63) << 9
-    p = ((32768 - f) * m[i]) >> 16
-    return ((p * 65536 + f * m[i + 1]) >> 16) * 2
+def _linear_kernel(m: Sequence[int]) -> Callable[[int], int]:
+    """FIXMATH.md 2 with the 513-entry table ``m``, on an angle already reduced to
+    0..0x7FFF."""
+
+    def sin_linear(u: int) -> int:
+        i = u >> 6
+        f = (u & 63) << 9
+        p = ((32768 - f) * m[i]) >> 16
+        return ((p * 65536 + f * m[i + 1]) >> 16) * 2
+
+    return sin_linear
+
+
+_sin_linear_scalar = _linear_kernel(SINE_LINEAR_LIST)
 
 
 def _sin_linear_array(
@@ -137,15 +152,30 @@ _SCALAR_KERNELS: dict[str, Callable[[int], int]] = {
 }
 
 
-def sin_q15_kernel(profile: SineProfile = "cmsis-cubic") -> Callable[[int], int]:
+SINE_TABLE_LENGTHS: dict[str, int] = {"cmsis-cubic": 259, "cmsis-linear": 513}
+"""Entries of each profile's table: S[0..258], M[0..512]."""
+
+
+def sin_q15_kernel(
+    profile: SineProfile = "cmsis-cubic", table: Sequence[int] | None = None
+) -> Callable[[int], int]:
     """The scalar sine of one profile, for ported code that resolves its profile once.
 
     The kernel takes a Python int binary angle already reduced to one turn (0..0x7FFF),
-    unchecked, and gives what :func:`sin_q15` gives for it.
+    unchecked, and gives what :func:`sin_q15` gives for it; with ``table`` (the profile's
+    259 or 513 int16 entries, e.g. a user's table file) it computes the same steps on that
+    table, as :func:`sin_q15_on_table` does for arrays.
     """
     if profile not in _SCALAR_KERNELS:
         raise _unknown_profile(profile)
-    return _SCALAR_KERNELS[profile]
+    if table is None:
+        return _SCALAR_KERNELS[profile]
+    if len(table) != SINE_TABLE_LENGTHS[profile]:
+        raise ValueError(
+            f"a {profile} sine table has {SINE_TABLE_LENGTHS[profile]} entries, not {len(table)}"
+        )
+    factory = _cubic_kernel if profile == "cmsis-cubic" else _linear_kernel
+    return factory(tuple(table))
 
 
 @overload

@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from al5d_fw.board import CYCLES_PER_MS
 from al5d_fw.firmware.common import START_JOINTS, JointAngles
+from al5d_fw.firmware.fixed_point import port_routines
 from al5d_fw.firmware.kinematic import Unreachable, inverse_kinematics
 from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.pwm import joint_matches
@@ -82,12 +83,14 @@ def plan_program(
     the first command starts; a vTaskDelay ends on a tick, so a command after one starts on
     the tick (plus the kernel's latency, not modelled). Assumes each move has arrived when
     the next command starts (true unless a delay is shorter than the ramp's last-joint lag).
+    The prediction runs the port's kinematics on ``config.math`` (C sources are not run).
     """
     joints, steps, now = start, [], phase_ms
+    routines = port_routines(config.math)
     ik_ms = config.ik_cycles / CYCLES_PER_MS
     targets_ms = ik_ms + config.angles_to_pwm_cycles / CYCLES_PER_MS
     for index, command in enumerate(program.commands):
-        q = inverse_kinematics(CommandPose(command), joints.q0, config.math)
+        q = inverse_kinematics(CommandPose(command), joints.q0, routines)
         if isinstance(q, Unreachable):
             logger = len(frame(Logger(q.reason), profile))
             chunk = config.uart_tx_chunk
@@ -96,7 +99,8 @@ def plan_program(
             steps.append(PlannedCommand(index, command, end - now, q.reason))
             now = end
             continue
-        e_max = LargestDistance(joint_matches(q), joint_matches(joints))
+        match = routines.match_value
+        e_max = LargestDistance(joint_matches(q, match), joint_matches(joints, match))
         wait = MoveTicks(e_max, command.speed, command.delay, config.speed_timer_period)
         end = math.floor(now + targets_ms) + wait if wait else now + targets_ms
         steps.append(PlannedCommand(index, command, end - now))
@@ -110,7 +114,7 @@ def start_joints(client: Client, config: FirmwareConfig = DEFAULT_CONFIG) -> Joi
     angles = client.last_angles
     if angles is not None:
         return JointAngles.from_degrees(*angles.values())
-    q = inverse_kinematics(config.start_pose, START_JOINTS.q0, config.math)
+    q = inverse_kinematics(config.start_pose, START_JOINTS.q0, port_routines(config.math))
     return START_JOINTS if isinstance(q, Unreachable) else q
 
 

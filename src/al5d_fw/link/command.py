@@ -62,7 +62,8 @@ def _sigterm_interrupts() -> Iterator[None]:
 
 
 def run_serve(options: ServeOptions, out: TextIO | None = None, err: TextIO | None = None) -> int:
-    """Serve until Ctrl-C (or SIGTERM); 0 after a clean shutdown, 2 on an error. The device
+    """Serve until Ctrl-C (or SIGTERM); 0 after a clean shutdown, 2 on an error, 4 when the
+    user's C failed (crashed, endless loop). The device
     lines and the summary go to ``out``, notes and warnings to ``err`` (default: stdout,
     stderr)."""
     out = sys.stdout if out is None else out
@@ -75,7 +76,7 @@ def run_serve(options: ServeOptions, out: TextIO | None = None, err: TextIO | No
         server.start()
     except ServeError as error:
         log(str(error))
-        return 2
+        return error.exit_code
     status = 0
     with _sigterm_interrupts():
         try:
@@ -90,6 +91,6 @@ def run_serve(options: ServeOptions, out: TextIO | None = None, err: TextIO | No
                 server.stop()
             except ServeError as error:
                 log(str(error))
-                status = 2
+                status = error.exit_code
     print(server.summary(), file=out, flush=True)
     return status

@@ -41,6 +41,7 @@ from types import TracebackType
 from typing import Self
 
 from al5d_fw.board import CYCLES_PER_MS, Board, BoardEvent, BoardReset
+from al5d_fw.firmware.fixed_point import ConfigError
 from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig, FirmwareStartError
 from al5d_fw.link.endpoint import (
     BOARD_LINE,
@@ -63,6 +64,8 @@ from al5d_fw.scenario import parse_scenario
 from al5d_fw.scenario.record import record_raw_scenario
 from al5d_fw.scenario.runner import trace_header
 from al5d_fw.trace import TraceHeader, TraceRecorder
+from al5d_fw.user_c.build import BuildError
+from al5d_fw.user_c.runtime import UserCodeError
 
 MAX_WAIT_S = 0.05
 """Longest sleep of the board thread, seconds."""
@@ -84,7 +87,16 @@ Log = Callable[[str], None]
 
 
 class ServeError(Exception):
-    """serve cannot start, or its board thread failed."""
+    """serve cannot start, or its board thread failed; ``exit_code`` is the command's exit
+    status (2, or :data:`EXIT_USER_C` when the user's C failed)."""
+
+    def __init__(self, message: str, exit_code: int = 2) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+EXIT_USER_C = 4
+"""serve's exit status when the user's C failed (as ``al5d-fw run``'s)."""
 
 
 @dataclass(frozen=True)
@@ -215,7 +227,8 @@ class Server:
             self._close_endpoints()
             raise
         self._addresses()
-        if self.options.record is not None and self.options.config != DEFAULT_CONFIG:
+        settings = dataclasses.replace(self.options.config, math=DEFAULT_CONFIG.math)
+        if self.options.record is not None and settings != DEFAULT_CONFIG:
             self._warn("the recording replays with the default firmware settings")
         self._started_wall = self._pacer.now()
         self._thread = threading.Thread(target=self._run, name="serve board", daemon=True)
@@ -266,6 +279,12 @@ class Server:
         except FirmwareStartError as error:
             self._close_trace(error)
             raise ServeError(f"the firmware does not start: {error}") from error
+        except (BuildError, ConfigError) as error:
+            self._close_trace(error)
+            raise ServeError(getattr(error, "summary", None) or str(error)) from error
+        except UserCodeError as error:
+            self._close_trace(error)
+            raise ServeError(str(error), EXIT_USER_C) from error
         if recorder is not None:
             recorder.attach(board)
         self._recorder = recorder
@@ -306,16 +325,24 @@ class Server:
         self._stopped_wall = self._pacer.now()
         self._inbox.close()
         self._close_endpoints()
+        if self._board is not None:
+            self._board.close()
         problems: list[str] = []
+        user_c = self._error if isinstance(self._error, UserCodeError) else None
         try:
-            self._close_trace()
+            self._close_trace(user_c)
         except OSError as error:
             problems.append(_os_text(f"--trace {self.options.trace}", error))
-        if self._error is None:
+        if self._error is None or user_c is not None:
             try:
                 self._write_record()
             except OSError as error:
                 problems.append(_os_text(f"--record {self.options.record}", error))
+        if user_c is not None:
+            kept = (
+                f"; the recording {self.options.record} replays it" if self.options.record else ""
+            )
+            raise ServeError(f"{user_c} (no trace kept{kept})", EXIT_USER_C) from user_c
         if self._error is not None:
             raise ServeError(f"the board thread failed: {self._error!r}") from self._error
         if problems:
@@ -326,7 +353,8 @@ class Server:
             endpoint.close()
 
     def _close_trace(self, failure: BaseException | None = None) -> None:
-        """Close the trace: written in full, or (``failure`` at start) not at all."""
+        """Close the trace: written in full, or (a ``failure``: at the start, or the user's
+        C) not at all."""
         writer, self._writer = self._writer, None
         if writer is None:
             return
@@ -340,7 +368,8 @@ class Server:
         if record is None or board is None:
             return
         description = f"recorded live by al5d-fw serve at speed {self.options.speed:g}"
-        text = record_raw_scenario(self.name, self._chunks, board.now, description)
+        math = self.options.config.math
+        text = record_raw_scenario(self.name, self._chunks, board.now, description, math)
         temporary = record.with_name(f".{record.name}.{os.getpid()}.tmp")
         try:
             temporary.write_text(text, encoding="utf-8")
@@ -360,6 +389,9 @@ class Server:
             while not self._stopping.is_set():
                 self._step(board, wait=True)
             self._step(board, wait=False)
+        except UserCodeError as error:
+            self._error = error
+            self.log(f"error: {error}")
         except BaseException as error:
             self._error = error
             self.log(f"error: the board thread failed: {error!r}")

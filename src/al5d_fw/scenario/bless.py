@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from al5d_fw.scenario.format import load_scenario
+from al5d_fw.firmware.fixed_point import KinematicsConfig
+from al5d_fw.scenario.format import Scenario, ScenarioError, load_scenario
 from al5d_fw.scenario.runner import run_scenario
 from al5d_fw.trace import TraceFormatError, TraceReader
 from al5d_fw.trace.diff import diff_traces
@@ -89,18 +90,32 @@ def _check_paths(path: Path, target: Path) -> None:
         raise OSError(errno.EEXIST, reason, str(target))
 
 
-def bless(scenario_path: Path | str) -> BlessResult:
+def check_configuration(scenario: Scenario, math: KinematicsConfig | None) -> None:
+    """ScenarioError at the ``[board]`` line unless ``math`` is None or the configuration
+    the scenario names itself: a golden is only ever the trace of its own scenario."""
+    if math is None or math == scenario.config.math:
+        return
+    reason = (
+        f"bless refuses the configuration {math.label()}: the scenario names "
+        f"{scenario.config.math.label()} (put the configuration in its [board] table)"
+    )
+    raise ScenarioError(scenario.source, scenario.board_line, reason)
+
+
+def bless(scenario_path: Path | str, math: KinematicsConfig | None = None) -> BlessResult:
     """Run the scenario and write its golden trace beside it if it is new or differs.
 
     The fresh trace is written in a temporary folder next to the golden and moved over it
     with ``os.replace``: the golden is either the old file or the complete new one.
-    ScenarioError (file:line) if the scenario cannot be loaded or run; OSError naming the
-    file for a scenario not named ``*.toml`` or a golden path holding something other than
-    a trace (nothing is written then)."""
+    ScenarioError (file:line) if the scenario cannot be loaded or run, or ``math`` is not
+    the fixed-point configuration it names (:func:`check_configuration`); OSError naming
+    the file for a scenario not named ``*.toml`` or a golden path holding something other
+    than a trace (nothing is written then)."""
     path = Path(scenario_path)
     target = golden_trace(path)
     _check_paths(path, target)
     scenario = load_scenario(path)
+    check_configuration(scenario, math)
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".bless-") as folder:
         fresh = Path(folder) / target.name
         run_scenario(scenario, fresh)

@@ -1,7 +1,8 @@
 """Scenario files (TOML, docs/scenarios.md): parse and validate into a :class:`Scenario`.
 
 A scenario is data: a ``[scenario]`` table (name, description, end time), optional
-``[board]`` (fixmath profiles, firmware settings) and ``[wire]`` (wire profile) tables, then
+``[board]`` (the fixed-point configuration, firmware settings) and ``[wire]`` (wire profile)
+tables, then
 ``[[action]]`` tables, each one host action at a virtual time. Every problem is a
 :class:`ScenarioError` whose text is ``<file>:<line>: <reason>``.
 
@@ -22,9 +23,16 @@ from typing import cast, get_args
 
 from al5d_fw.board import CYCLES_PER_MS
 from al5d_fw.firmware.common import CENTI, GRIP_MAX, JOINT_RANGES_CD, L0, L1, L2, L3, L4
-from al5d_fw.firmware.kinematic import MathProfile
+from al5d_fw.firmware.fixed_point import (
+    ConfigError,
+    KinematicsConfig,
+    named_keys,
+    overlay_config,
+    with_c,
+    with_profile,
+)
 from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig
-from al5d_fw.fixmath import ATAN_PROFILES, SINE_PROFILES, AtanProfile, SineProfile
+from al5d_fw.fixmath import ATAN_PROFILES, SINE_PROFILES
 from al5d_fw.fixmath.c_int import INT32_MIN
 from al5d_fw.host import ProgramFileError, load_program
 from al5d_fw.protocol import (
@@ -71,7 +79,9 @@ CONFIG_KEYS = (
     "uart_tx_chunk",
 )
 """The FirmwareConfig fields a ``[board]`` table may set (integers)."""
-BOARD_KEYS = ("fixmath_profile", "atan_profile", *CONFIG_KEYS)
+MATH_KEYS = ("fixmath_profile", "atan_profile", "config", "c_sources", "cflags")
+"""The ``[board]`` keys of the fixed-point configuration (FirmwareConfig.math)."""
+BOARD_KEYS = (*MATH_KEYS, *CONFIG_KEYS)
 CRCS = {crc.name: crc for crc in (CRC16_ARC, CRC16_CCITT_FALSE)}
 BYTE_ORDERS: tuple[ByteOrder, ...] = get_args(ByteOrder)
 WIRE_INT_KEYS = tuple(
@@ -177,19 +187,11 @@ class Scenario:
 
     def with_fixmath(self, sine: str | None = None, atan: str | None = None) -> Scenario:
         """The same scenario with another sine and/or atan2 profile (ValueError if unknown)."""
-        math = self.config.math
-        new_sine = _choice(math.sine if sine is None else sine, SINE_PROFILES, "sine profile")
-        new_atan = _choice(math.atan if atan is None else atan, ATAN_PROFILES, "atan profile")
-        config = dataclasses.replace(
-            self.config, math=MathProfile(cast(SineProfile, new_sine), cast(AtanProfile, new_atan))
-        )
-        return dataclasses.replace(self, config=config)
+        return self.with_math(with_profile(self.config.math, sine, atan))
 
-
-def _choice(value: str, allowed: Collection[str], what: str) -> str:
-    if value not in allowed:
-        raise ValueError(f"{what} {value!r} is not one of {', '.join(allowed)}")
-    return value
+    def with_math(self, math: KinematicsConfig) -> Scenario:
+        """The same scenario on another fixed-point configuration."""
+        return dataclasses.replace(self, config=dataclasses.replace(self.config, math=math))
 
 
 def describe_cycle(cycle: int) -> str:
@@ -365,18 +367,43 @@ def _field_scales(ctx: _Context, value: object, table_line: int) -> FieldScales:
     return FieldScales(**changes)
 
 
-def _math_profile(ctx: _Context, table: Table, line_of: LineOf) -> MathProfile:
-    sine = ctx.string(table, "fixmath_profile", line_of)
-    atan = ctx.string(table, "atan_profile", line_of)
-    sine = DEFAULT_CONFIG.math.sine if sine is None else sine
-    atan = DEFAULT_CONFIG.math.atan if atan is None else atan
-    if sine not in SINE_PROFILES:
-        reason = f"fixmath_profile {sine!r} is not one of {', '.join(SINE_PROFILES)}"
-        raise ctx.error(line_of("fixmath_profile"), reason)
-    if atan not in ATAN_PROFILES:
-        reason = f"atan_profile {atan!r} is not one of {', '.join(ATAN_PROFILES)}"
-        raise ctx.error(line_of("atan_profile"), reason)
-    return MathProfile(sine, atan)
+def _choice(
+    ctx: _Context, table: Table, key: str, allowed: Collection[str], line_of: LineOf
+) -> str | None:
+    value = ctx.string(table, key, line_of)
+    if value is not None and value not in allowed:
+        raise ctx.error(line_of(key), f"{key} {value!r} is not one of {', '.join(allowed)}")
+    return value
+
+
+def _string_list(ctx: _Context, table: Table, key: str, line_of: LineOf) -> list[str]:
+    value = table.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(item, str) for item in value):
+        raise ctx.error(line_of(key), f"{key} must be an array of strings (file paths)")
+    return cast(list[str], value)
+
+
+def _kinematics_config(ctx: _Context, table: Table, line_of: LineOf) -> KinematicsConfig:
+    """``fixmath_profile``, ``atan_profile``, ``config`` (a spec string), ``c_sources``
+    and ``cflags``; files relative to the scenario's folder."""
+    sine = _choice(ctx, table, "fixmath_profile", SINE_PROFILES, line_of)
+    atan = _choice(ctx, table, "atan_profile", ATAN_PROFILES, line_of)
+    spec = ctx.string(table, "config", line_of) or ""
+    sources = _string_list(ctx, table, "c_sources", line_of)
+    cflags = ctx.string(table, "cflags", line_of)
+    stage = "config"
+    try:
+        named = named_keys(spec)
+        if (sine is not None and "sine" in named) or (atan is not None and "atan" in named):
+            raise ConfigError("config names a profile that fixmath_profile/atan_profile set too")
+        if sources and "c" in named:
+            raise ConfigError("c_sources and config's c= exclude each other")
+        math = overlay_config(with_profile(DEFAULT_CONFIG.math, sine, atan), spec, ctx.base_dir)
+        stage = "c_sources" if sources else "cflags"
+        math = with_c(math, [Path(p) for p in sources], cflags, base_dir=ctx.base_dir)
+    except ConfigError as error:
+        raise ctx.error(line_of(stage), str(error)) from None
+    return math
 
 
 _CONFIG_MINIMUM = {"heap_calibration_bytes": 0}
@@ -388,7 +415,7 @@ def _firmware_config(ctx: _Context, document: Table, profile: WireProfile) -> Fi
     def line_of(key: str) -> int:
         return ctx.map.key_line("board", key)
 
-    changes: dict[str, object] = {"math": _math_profile(ctx, table, line_of)}
+    changes: dict[str, object] = {"math": _kinematics_config(ctx, table, line_of)}
     for key in CONFIG_KEYS:
         number = ctx.integer(table, key, line_of, minimum=_CONFIG_MINIMUM.get(key, 1))
         if number is not None:

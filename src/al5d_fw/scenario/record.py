@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, KinematicsConfig
 from al5d_fw.scenario.format import NAME_PATTERN
 
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f"}
@@ -42,11 +43,17 @@ def _check(name: str, chunks: Sequence[tuple[int, bytes]], end_cycle: int) -> No
 
 
 def record_raw_scenario(
-    name: str, chunks: Sequence[tuple[int, bytes]], end_cycle: int, description: str = ""
+    name: str,
+    chunks: Sequence[tuple[int, bytes]],
+    end_cycle: int,
+    description: str = "",
+    math: KinematicsConfig = DEFAULT_CONFIG,
 ) -> str:
     """TOML text of a scenario that sends each ``(cycle, bytes)`` chunk (cycles since
-    power-on, non-decreasing) with ``send_raw`` at ``at_cycle`` and ends at ``end_cycle``.
-    ValueError for a bad name, an empty chunk or cycles that go back."""
+    power-on, non-decreasing) with ``send_raw`` at ``at_cycle`` and ends at ``end_cycle``;
+    a fixed-point configuration other than the firmware's is its ``[board] config`` (files
+    by their absolute paths). ValueError for a bad name, an empty chunk or cycles that go
+    back."""
     _check(name, chunks, end_cycle)
     lines = [
         "# Host bytes recorded at the CPU cycles they were sent (al5d-fw); replay: al5d-fw run",
@@ -55,6 +62,8 @@ def record_raw_scenario(
         f"description = {toml_string(description)}",
         f"end_cycle = {end_cycle}",
     ]
+    if math != DEFAULT_CONFIG:
+        lines += ["", "[board]", f"config = {toml_string(math.spec())}"]
     for cycle, data in chunks:
         lines += ["", "[[action]]", f"at_cycle = {cycle}", f'send_raw = "{data.hex(" ")}"']
     return "\n".join(lines) + "\n"

@@ -94,7 +94,8 @@ def wire_text(profile: WireProfile) -> str:
 
 
 def config_text(config: FirmwareConfig) -> str:
-    """The firmware settings that differ from the defaults (the math profile aside), as
+    """The firmware settings that differ from the defaults (the fixed-point configuration
+    aside: the header's ``fixmath`` line names it), as
     ``name=value`` (``name=custom`` for a non-integer); empty when none do."""
     changed = []
     for field in dataclasses.fields(FirmwareConfig):
@@ -107,15 +108,15 @@ def config_text(config: FirmwareConfig) -> str:
 
 
 def trace_header(scenario: Scenario, verbose: bool) -> TraceHeader:
-    """The header of a scenario's trace: firmware version, wire profile and settings."""
+    """The header of a scenario's trace: firmware version, wire profile and settings, the
+    fixed-point configuration (KinematicsConfig.describe: files with their SHA-256)."""
     settings = config_text(scenario.config)
     firmware = f"al5d-fw {__version__}; {wire_text(scenario.profile)}"
     if settings:
         firmware += f"; config {settings}"
-    math = scenario.config.math
     return TraceHeader(
         firmware=firmware,
-        fixmath=f"{math.sine}/{math.atan}",
+        fixmath=scenario.config.math.describe(),
         scenario=scenario.name,
         verbose=verbose,
     )
@@ -235,6 +236,8 @@ def _sink(trace_path: Path | None, header: TraceHeader) -> Iterator[TraceWriter 
 
 
 def _board(scenario: Scenario, recorder: TraceRecorder) -> Board:
+    """A new board for the scenario, the recorder attached; its C configuration compiled
+    and started (BuildError, ConfigError, UserCodeError)."""
     try:
         board = Board(profile=scenario.profile, config=scenario.config, trace=recorder.kernel_sink)
     except FirmwareStartError as error:
@@ -269,8 +272,10 @@ def run_scenario(
     ``progress`` shows a bar over virtual time on stderr when it is a terminal.
 
     Raises ScenarioError (file:line) for an ``until`` that times out, a time already passed,
-    or a firmware that does not start; the trace file is then left untouched. OSError
-    naming the trace file if it cannot be written or is the scenario's own file."""
+    or a firmware that does not start; BuildError or ConfigError when the configuration's C
+    cannot be built or does not fit it, UserCodeError when the user's C fails during the
+    run; the trace file is then left untouched. OSError naming the trace file if it cannot
+    be written or is the scenario's own file."""
     _check_trace_path(scenario, trace_path)
     verbose = verbose or scenario.verbose
     header = trace_header(scenario, verbose)
@@ -289,8 +294,8 @@ def run_scenario(
         recorder = TraceRecorder(
             _discard if writer is None else writer.write, verbose=verbose, profile=scenario.profile
         )
-        board = _board(scenario, recorder)
-        end = _Player(scenario, board, recorder, bar, slice_cycles).play()
+        with _board(scenario, recorder) as board:
+            end = _Player(scenario, board, recorder, bar, slice_cycles).play()
     replies = Counter(
         "bad" if isinstance(reply.message, Rejection) else reply.message.id.name
         for reply in board.replies

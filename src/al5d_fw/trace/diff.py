@@ -234,11 +234,16 @@ def _header_notes(a: TraceHeader, b: TraceHeader, kernel_masked: bool) -> tuple[
         f"note: header {name} differs: A {left!r}, B {right!r}"
         for name, left, right in (
             ("firmware", a.firmware, b.firmware),
-            ("fixmath", a.fixmath, b.fixmath),
             ("scenario", a.scenario, b.scenario),
         )
         if left != right
     ]
+    if a.fixmath != b.fixmath:
+        notes += [
+            "note: the fixed-point configurations differ (header fixmath):",
+            f"  A {a.fixmath}",
+            f"  B {b.fixmath}",
+        ]
     verbose_differs = a.verbose != b.verbose
     if verbose_differs:
         levels = f"A {'yes' if a.verbose else 'no'}, B {'yes' if b.verbose else 'no'}"
