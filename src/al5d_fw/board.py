@@ -38,6 +38,7 @@ from typing import NoReturn, Self
 
 from al5d_fw.clock import Clock, Event
 from al5d_fw.firmware.common import JointAngles, Pose, SharedState
+from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import DEFAULT_CONFIG, Firmware, FirmwareConfig, Hardware, main
 from al5d_fw.firmware.serial_com import UART3_IRQHandler
 from al5d_fw.mcu import (
@@ -100,7 +101,10 @@ class Board:
     and its fixed-point configuration; ``trace``: an optional sink for the kernel's events;
     ``fast_forward``: the kernel counts inert ticks in batches (the same events as stepping
     every tick, faster). A configuration with C sources is compiled and started here
-    (BuildError, ConfigError or UserCodeError if that fails)."""
+    (BuildError, ConfigError or UserCodeError if that fails), unless ``kinematics`` is
+    given: kinematics of the same configuration already opened (al5d_fw.user_c.runtime
+    .open_kinematics), which the board resets (power-on) and leaves open at :meth:`close`.
+    """
 
     def __init__(
         self,
@@ -108,6 +112,7 @@ class Board:
         config: FirmwareConfig = DEFAULT_CONFIG,
         trace: TraceSink | None = None,
         fast_forward: bool = True,
+        kinematics: Kinematics | None = None,
     ) -> None:
         self.profile = profile
         self.config = config
@@ -125,11 +130,21 @@ class Board:
         self._host_receiver = PacketReceiver(profile)
         self._irq_event: Event | None = None
         self._failure: UserCodeError | None = None
-        self.kinematics = open_kinematics(config.math)
+        self._owns_kinematics = kinematics is None
+        if kinematics is None:
+            kinematics = open_kinematics(config.math)
+        elif kinematics.config != config.math:
+            raise ValueError(
+                f"the kinematics given are of {kinematics.config.label()}, "
+                f"the board's configuration is {config.math.label()}"
+            )
+        else:
+            kinematics.reset()
+        self.kinematics = kinematics
         try:
             self.kernel, self.firmware = self._boot()
         except BaseException:
-            self.kinematics.close()
+            self.close()
             raise
 
     def __enter__(self) -> Self:
@@ -144,8 +159,10 @@ class Board:
         self.close()
 
     def close(self) -> None:
-        """End what the board holds outside this process: the user's C child process."""
-        self.kinematics.close()
+        """End what the board holds outside this process: the user's C child process
+        (unless the kinematics were given)."""
+        if self._owns_kinematics:
+            self.kinematics.close()
 
     # ------------------------------------------------------------ assembly
 

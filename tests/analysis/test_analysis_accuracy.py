@@ -22,7 +22,7 @@ from al5d_fw.analysis.reference import forward_np
 from al5d_fw.analysis.sweep import parse_grid
 from al5d_fw.cli import main as cli_main
 from al5d_fw.firmware.common import Pose
-from al5d_fw.firmware.fixed_point import KinematicsConfig, port_routines
+from al5d_fw.firmware.fixed_point import KinematicsConfig
 from al5d_fw.firmware.kinematic import PortKinematics
 
 GRID_SPEC = "x=-440:440:55,y=-440:440:55,z=-350:450:50,beta=-90:90:45"
@@ -35,7 +35,7 @@ def test_vectorised_sweep_equals_the_scalar_comparison(sine: str) -> None:
     poses = GRID.poses(0, GRID.size)
     scalar = compare(
         (Pose(*map(int, p)) for p in poses),
-        PortKinematics(port_routines(KinematicsConfig(sine=sine))),  # type: ignore[arg-type]
+        PortKinematics(KinematicsConfig(sine=sine)),  # type: ignore[arg-type]
     )
     sweep = AccuracySweep(VectorKinematics(KinematicsConfig(sine=sine)))  # type: ignore[arg-type]
     sweep.add(0, poses)

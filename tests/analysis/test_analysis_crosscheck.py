@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from al5d_fw.analysis import crosscheck as xc
-from al5d_fw.user_c import build as user_c_build
 from al5d_fw.analysis.kinematic_np import VectorKinematics
 from al5d_fw.analysis.sweep import Grid, parse_grid
 from al5d_fw.analysis.tables import sine_on_table
@@ -21,6 +20,7 @@ from al5d_fw.firmware.fixed_point import KinematicsConfig
 from al5d_fw.fixmath import sin_q15
 from al5d_fw.fixmath.table_file import Table
 from al5d_fw.fixmath.tables import ATAN_LIST, SINE_CUBIC_LIST
+from al5d_fw.user_c import build as user_c_build
 
 TWIN = Path(__file__).resolve().parents[1] / "c_twin"
 FIXMATH_C, KINEMATIC_C = TWIN / "al5d_fixmath.c", TWIN / "al5d_kinematic.c"

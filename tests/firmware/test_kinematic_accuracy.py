@@ -26,7 +26,7 @@ from al5d_fw.analysis.accuracy import (
 )
 from al5d_fw.analysis.reference import forward
 from al5d_fw.firmware.common import JointAngles, Pose
-from al5d_fw.firmware.fixed_point import KinematicsConfig, port_routines
+from al5d_fw.firmware.fixed_point import KinematicsConfig
 from al5d_fw.firmware.kinematic import PortKinematics, forward_kinematics
 
 JOINT_TOLERANCE_DEG = 0.1
@@ -67,7 +67,7 @@ def assert_within_bounds(result: Comparison) -> None:
 )
 def test_grid_within_bounds(config: KinematicsConfig) -> None:
     profile = config.profile
-    result = compare(GRID, PortKinematics(port_routines(config)))
+    result = compare(GRID, PortKinematics(config))
     print(f"\ngrid of {len(GRID)} poses, {profile}: {dict(result.classes)}")
     print(f"joint error {result.joint_error}, match error {result.match_error}")
     print(f"closed-form-limit joint error {result.limit_joint_error}")

@@ -135,12 +135,15 @@ class CompareSweep:
 
 @dataclass(frozen=True)
 class CompareReport:
-    """The result of :func:`run_compare`: the accumulated sweep and where its poses came from."""
+    """The result of :func:`run_compare`: the accumulated sweep, where its poses came from,
+    and both configurations' answers for the poses the report lists (:func:`outcomes`,
+    computed while the configurations' C, if any, still runs)."""
 
     a: KinematicsConfig
     b: KinematicsConfig
     source: PoseSource
     sweep: CompareSweep
+    answers: dict[int, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def differs(self) -> bool:
@@ -152,17 +155,8 @@ class CompareReport:
         return [int(v) for v in self.source.poses(flat, flat + 1)[0]]
 
     def outcome(self, flat: int) -> dict[str, Any]:
-        """Both configurations' answers for one pose: reason texts and match values."""
-        pose = self.source.poses(flat, flat + 1)
-        out: dict[str, Any] = {"pose": self.pose(flat)}
-        for name, vk in (("a", self.sweep.a), ("b", self.sweep.b)):
-            result = vk.inverse(pose, 0)
-            reachable = bool(result.reachable[0])
-            out[name] = {
-                "reason": REASON_TEXT[int(result.reason[0])],
-                "matches": [int(v) for v in vk.matches(result.q)[0]] if reachable else None,
-            }
-        return out
+        """Both configurations' answers for one listed pose: reason texts and match values."""
+        return self.answers[flat]
 
     def transitions(self) -> list[dict[str, Any]]:
         """Reachability crossings per (A reason, B reason), most frequent first."""
@@ -249,7 +243,25 @@ def run_compare(
         sweep = CompareSweep(kin_a, kin_b, examples)
         for start, poses in chunks(source, progress, desc="compare"):
             sweep.add(start, poses)
-    return CompareReport(a, b, source, sweep)
+        listed = [*(int(i) for i in sweep.largest.flat), *sweep.crossings]
+        answers = {flat: outcomes(source, flat, kin_a, kin_b) for flat in listed}
+    return CompareReport(a, b, source, sweep, answers)
+
+
+def outcomes(
+    source: PoseSource, flat: int, a: VectorKinematics, b: VectorKinematics
+) -> dict[str, Any]:
+    """Both configurations' answers for the pose at ``flat``: reason texts, match values."""
+    pose = source.poses(flat, flat + 1)
+    out: dict[str, Any] = {"pose": [int(v) for v in pose[0]]}
+    for name, vk in (("a", a), ("b", b)):
+        result = vk.inverse(pose, 0)
+        reachable = bool(result.reachable[0])
+        out[name] = {
+            "reason": REASON_TEXT[int(result.reason[0])],
+            "matches": [int(v) for v in vk.matches(result.q)[0]] if reachable else None,
+        }
+    return out
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,13 @@ from al5d_fw.firmware.common import (
     Pose,
     cd_to_deg,
 )
-from al5d_fw.firmware.fixed_point import DEFAULT_ROUTINES, Routines
+from al5d_fw.firmware.fixed_point import (
+    DEFAULT_CONFIG,
+    DEFAULT_ROUTINES,
+    KinematicsConfig,
+    Routines,
+    port_routines,
+)
 from al5d_fw.firmware.pwm import joint_matches
 from al5d_fw.fixmath.c_int import f32_to_int32
 from al5d_fw.fixmath.sine import TURN_MASK
@@ -198,7 +204,11 @@ def forward_kinematics(q: JointAngles, routines: Routines = DEFAULT_ROUTINES) ->
 
 class Kinematics(Protocol):
     """kinematic.c and the angle -> match conversion of pwm.c as the firmware is linked with
-    them: the port (:class:`PortKinematics`) or a user's C (al5d_fw.user_c)."""
+    them (``config``): the port (:class:`PortKinematics`) or a user's C (al5d_fw.user_c)."""
+
+    @property
+    def config(self) -> KinematicsConfig:
+        """The fixed-point configuration linked."""
 
     def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
         """Inverse kinematics (:func:`inverse_kinematics`)."""
@@ -216,11 +226,18 @@ class Kinematics(Protocol):
         """Release what the implementation holds (a child process)."""
 
 
-@dataclass(frozen=True, slots=True)
 class PortKinematics:
-    """The port's kinematics on one configuration's routines (no state, nothing to close)."""
+    """The port's kinematics on one configuration (its C sources aside): no state, nothing
+    to close."""
 
-    routines: Routines = DEFAULT_ROUTINES
+    def __init__(self, config: KinematicsConfig = DEFAULT_CONFIG) -> None:
+        self._config = config
+        self.routines = port_routines(config)
+
+    @property
+    def config(self) -> KinematicsConfig:
+        """The fixed-point configuration linked."""
+        return self._config
 
     def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
         """Inverse kinematics (:func:`inverse_kinematics`)."""

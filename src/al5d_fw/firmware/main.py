@@ -18,7 +18,7 @@ from typing import NoReturn, TypeVar
 
 from al5d_fw.firmware.common import START_JOINTS, START_POSE, Pose, SharedState
 from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG as DEFAULT_MATH
-from al5d_fw.firmware.fixed_point import KinematicsConfig, port_routines
+from al5d_fw.firmware.fixed_point import KinematicsConfig
 from al5d_fw.firmware.kinematic import Kinematics, PortKinematics
 from al5d_fw.firmware.led import LED_Init, LEDTask
 from al5d_fw.firmware.pwm import NEUTRAL_MATCHES, PWM_Init, vSpeedControlTimerCallback
@@ -164,7 +164,7 @@ def main(
     if kinematics is None:
         if config.math.uses_c:
             raise ValueError("a C configuration needs its kinematics opened (al5d_fw.user_c)")
-        kinematics = PortKinematics(port_routines(config.math))
+        kinematics = PortKinematics(config.math)
     objects = (
         _created("xMutex", kernel.mutex_create("xMutex")),
         _created("SemaphoreCOM", kernel.semaphore_create_binary("SemaphoreCOM")),

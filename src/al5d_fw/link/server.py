@@ -364,12 +364,15 @@ class Server:
             writer.abort()
 
     def _write_record(self) -> None:
+        """The session as a scenario; after a failure of the user's C it ends one cycle
+        past the failed call, so that its replay makes that call too."""
         record, board = self.options.record, self._board
         if record is None or board is None:
             return
         description = f"recorded live by al5d-fw serve at speed {self.options.speed:g}"
+        end = board.now + (1 if isinstance(self._error, UserCodeError) else 0)
         math = self.options.config.math
-        text = record_raw_scenario(self.name, self._chunks, board.now, description, math)
+        text = record_raw_scenario(self.name, self._chunks, end, description, math)
         temporary = record.with_name(f".{record.name}.{os.getpid()}.tmp")
         try:
             temporary.write_text(text, encoding="utf-8")

@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from al5d_fw import __version__
 from al5d_fw.board import CYCLES_PER_MS, Board
+from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig, FirmwareStartError
 from al5d_fw.protocol import Rejection, WireProfile
 from al5d_fw.protocol.profile import UNSCALED
@@ -235,11 +236,16 @@ def _sink(trace_path: Path | None, header: TraceHeader) -> Iterator[TraceWriter 
         yield writer
 
 
-def _board(scenario: Scenario, recorder: TraceRecorder) -> Board:
+def _board(scenario: Scenario, recorder: TraceRecorder, kinematics: Kinematics | None) -> Board:
     """A new board for the scenario, the recorder attached; its C configuration compiled
-    and started (BuildError, ConfigError, UserCodeError)."""
+    and started (BuildError, ConfigError, UserCodeError) unless ``kinematics`` are given."""
     try:
-        board = Board(profile=scenario.profile, config=scenario.config, trace=recorder.kernel_sink)
+        board = Board(
+            profile=scenario.profile,
+            config=scenario.config,
+            trace=recorder.kernel_sink,
+            kinematics=kinematics,
+        )
     except FirmwareStartError as error:
         reason = f"the firmware does not start: {error}"
         raise ScenarioError(scenario.source, scenario.board_line, reason) from None
@@ -266,10 +272,13 @@ def run_scenario(
     verbose: bool = False,
     progress: bool = False,
     slice_cycles: int = SLICE_CYCLES,
+    kinematics: Kinematics | None = None,
 ) -> RunSummary:
     """Run ``scenario`` on a new board; write its trace to ``trace_path`` (None: no file;
     ``.gz``: gzip). ``verbose`` (or the scenario's own ``verbose``) adds the kernel events;
-    ``progress`` shows a bar over virtual time on stderr when it is a terminal.
+    ``progress`` shows a bar over virtual time on stderr when it is a terminal;
+    ``kinematics``: the scenario's configuration already opened, reused (e.g. one C child
+    process for many runs; the board resets it first, as at power-on).
 
     Raises ScenarioError (file:line) for an ``until`` that times out, a time already passed,
     or a firmware that does not start; BuildError or ConfigError when the configuration's C
@@ -294,7 +303,7 @@ def run_scenario(
         recorder = TraceRecorder(
             _discard if writer is None else writer.write, verbose=verbose, profile=scenario.profile
         )
-        with _board(scenario, recorder) as board:
+        with _board(scenario, recorder, kinematics) as board:
             end = _Player(scenario, board, recorder, bar, slice_cycles).play()
     replies = Counter(
         "bad" if isinstance(reply.message, Rejection) else reply.message.id.name

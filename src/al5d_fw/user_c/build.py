@@ -20,6 +20,7 @@ from __future__ import annotations
 import atexit
 import hashlib
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -43,6 +44,10 @@ COMPILE_TIMEOUT_S = 300
 SUFFIX = ".dll" if sys.platform == "win32" else ".so"
 
 
+_DIAGNOSTIC = re.compile(r"(^|\s)(fatal )?error:")
+"""A compiler's error line (GCC, Clang: ``file:line:col: error: ...``)."""
+
+
 class BuildError(ValueError):
     """The user's C cannot be built: no compiler, a failed compilation, a changed file."""
 
@@ -58,7 +63,9 @@ class CompileError(BuildError):
     def __init__(self, what: str, command: list[str], code: int, output: str) -> None:
         super().__init__(f"compiling {what} failed (exit {code}):\n{shlex.join(command)}\n{output}")
         lines = [line.strip() for line in output.splitlines() if line.strip()]
-        first = next((line for line in lines if "error" in line.lower()), lines[0] if lines else "")
+        first = next(
+            (line for line in lines if _DIAGNOSTIC.search(line)), lines[0] if lines else ""
+        )
         more = f"; {len(lines) - 1} more lines from the compiler" if len(lines) > 1 else ""
         self.summary = f"compiling {what} failed (exit {code}): {first}{more}"
 

@@ -19,6 +19,7 @@ import multiprocessing
 import signal
 import threading
 import weakref
+from collections import Counter
 from collections.abc import Collection
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
@@ -26,7 +27,7 @@ from types import TracebackType
 from typing import Any, Literal
 
 from al5d_fw.firmware.common import JointAngles, Pose
-from al5d_fw.firmware.fixed_point import ConfigError, KinematicsConfig, port_routines
+from al5d_fw.firmware.fixed_point import ConfigError, KinematicsConfig
 from al5d_fw.firmware.kinematic import REASONS, Kinematics, PortKinematics, Unreachable
 from al5d_fw.fixmath.c_int import wrap_int16
 from al5d_fw.user_c.build import BuildError, Library, build
@@ -275,12 +276,15 @@ class UserCode:
 
 
 class CKinematics:
-    """The firmware's kinematics linked with a user's C (module docstring)."""
+    """The firmware's kinematics linked with a user's C (module docstring). ``calls``
+    counts the requests to the child per firmware call (``inverse``, ``forward``,
+    ``matches``)."""
 
     def __init__(self, user: UserCode) -> None:
         self.user = user
-        config = user.config
-        self.port = PortKinematics(port_routines(config))
+        self.calls: Counter[str] = Counter()
+        self.config = config = user.config
+        self.port = PortKinematics(config)
         sin_name, cos_name = sine_names(config)
         atan = atan_name(config)
         inverse = {sin_name, cos_name, atan, "twin_sqrt_f32", *IK_NAMES}
@@ -293,6 +297,7 @@ class CKinematics:
         if not self._c_inverse:
             return self.port.inverse(pose, previous_q0)
         caller = "inverse kinematics"
+        self.calls["inverse"] += 1
         status, q = self.user.call("inverse_one", tuple(pose), previous_q0, caller=caller)
         if status == 0:
             return JointAngles(*q)
@@ -305,6 +310,7 @@ class CKinematics:
         """Forward kinematics; the pose's int32 values stored into its int16 fields."""
         if not self._c_forward:
             return self.port.forward(q)
+        self.calls["forward"] += 1
         values = self.user.call("forward_one", tuple(q), caller="forward kinematics")
         return Pose(*(wrap_int16(v) for v in values))
 
@@ -330,5 +336,5 @@ def open_kinematics(config: KinematicsConfig) -> Kinematics:
     """The firmware's kinematics on ``config``: the port, or the user's C (compiled and
     started here: BuildError, ConfigError or UserCodeError if that fails)."""
     if not config.uses_c:
-        return PortKinematics(port_routines(config))
+        return PortKinematics(config)
     return CKinematics(UserCode(config))
