@@ -213,7 +213,8 @@ def test_without_a_compiler(tmp_path: Path) -> None:
 
 C_SCENARIO = MOVE_SCENARIO.replace(
     "[[action]]",
-    '[board]\nc_sources = ["twin/al5d_fixmath.c", "twin/al5d_kinematic.c"]\n\n[[action]]',
+    '[board]\nc_sources = ["twin/al5d_fixmath.c", "twin/al5d_kinematic.c"]\n'
+    'cflags = "-DUNUSED_FLAG=1"\n\n[[action]]',
     1,
 )
 
@@ -240,7 +241,8 @@ def test_a_scenario_names_its_c_sources(
     assert (status, err) == (0, "")
     with TraceReader(trace) as reader:
         assert reader.header.fixmath.startswith(
-            "cmsis-cubic/lerp,c=al5d_fixmath.c+al5d_kinematic.c; al5d_fixmath.c sha256 "
+            "cmsis-cubic/lerp,c=al5d_fixmath.c+al5d_kinematic.c,cflags=-DUNUSED_FLAG=1; "
+            "al5d_fixmath.c sha256 "
         )
     port = tmp_path / "port.trace"
     status, _, _ = run_cli(
@@ -336,4 +338,14 @@ def test_a_knob_the_c_makes_dead_is_refused(
     assert err == (
         f"al5d-fw run: {dead} has no effect: al5d_fixmath.c + al5d_kinematic.c defines every "
         "routine it changes\n"
+    )
+
+
+def test_a_scenario_after_c_is_named(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--c`` takes every following word: a scenario there is refused with a hint."""
+    status, _, err = run_cli(capsys, "run", "--c", str(FIXMATH_C), str(PICK_AND_PLACE))
+    assert status == 2
+    assert err == (
+        f"al5d-fw run: --c takes C files, and {PICK_AND_PLACE} looks like a scenario: "
+        "put it before --c\n"
     )

@@ -2,8 +2,9 @@
 
 Sweeps the workspace (a grid, :mod:`al5d_fw.analysis.sweep`, by default 4.7 million poses;
 or ``--random N`` joint-space samples) through the vectorised port
-(:mod:`al5d_fw.analysis.kinematic_np`, any :class:`~al5d_fw.analysis.config.KinematicsConfig`)
-and the float64 reference, and reports per class of pose, per joint (degrees and PWM match
+(:mod:`al5d_fw.analysis.kinematic_np`, any
+:class:`~al5d_fw.firmware.fixed_point.KinematicsConfig`, the user's C included) and the
+float64 reference, and reports per class of pose, per joint (degrees and PWM match
 counts) and for the end effector (mm): max, percentiles, worst-case poses; optionally a
 JSON report and PNG maps over the x-z plane (:mod:`al5d_fw.analysis.maps`).
 
@@ -295,9 +296,11 @@ class AccuracySweep:
     limit: ErrorCollector = field(default_factory=lambda: ErrorCollector(ERRORS))
 
     def add(self, start: int, poses: npt.NDArray[np.int32]) -> None:
-        """Fold in the poses with flat indices start, start + 1, ... (previous q0 = 0)."""
-        port = self.vk.inverse(poses, 0)
+        """Fold in the poses with flat indices start, start + 1, ... (previous q0 = 0); the
+        user's C, if the configuration has its inverse kinematics, works meanwhile."""
+        pending = self.vk.start_inverse(poses, 0)
         ref = inverse_np(poses, 0.0)
+        port = pending()
         cls = classify_np(ref)
         self.classes += np.bincount(cls, minlength=len(CLASSES))
         self.port_reasons += np.bincount(port.reason, minlength=len(REASON_TEXT))

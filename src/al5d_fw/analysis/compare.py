@@ -1,8 +1,8 @@
 """A/B comparison of two kinematics configurations over a sweep: ``al5d-fw compare``.
 
-Both configurations (:mod:`al5d_fw.analysis.config`: fixmath profiles, user tables, the
-rounding and scale knobs) run the vectorised inverse kinematics and the angle -> PWM
-conversion on the same poses (previous q0 = 0). Reported:
+Both configurations (:mod:`al5d_fw.firmware.fixed_point`: fixmath profiles, user tables,
+the rounding and scale knobs, the user's C) run the vectorised inverse kinematics and the
+angle -> PWM conversion on the same poses (previous q0 = 0). Reported:
 
 - poses whose commanded match values (MR1..MR6, PWM counts) differ where both configurations
   reach the pose: how many per channel, the largest and mean |delta|, a histogram of each

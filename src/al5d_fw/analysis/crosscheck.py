@@ -64,8 +64,8 @@ from al5d_fw.fixmath import (
 )
 from al5d_fw.fixmath.atan2 import SAFE_LIMIT
 from al5d_fw.user_c.build import Library, compile_sources
+from al5d_fw.user_c.names import ATAN_CODES, SINE_CODES
 from al5d_fw.user_c.runtime import STARTUP_TIMEOUT_S, ChildProcess, UserCodeError
-from al5d_fw.user_c.worker import ATAN_CODES, SINE_CODES
 
 DEFAULT_TIMEOUT_S = 60.0
 """Seconds the user's C code of one check may run in total (``--timeout``); the default

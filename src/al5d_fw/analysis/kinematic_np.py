@@ -37,6 +37,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -73,8 +74,8 @@ from al5d_fw.fixmath.atan2 import SAFE_LIMIT
 from al5d_fw.fixmath.blocks import BLOCK
 from al5d_fw.fixmath.c_int import c_div
 from al5d_fw.fixmath.sine import QUARTER_TURN, TURN_MASK
+from al5d_fw.user_c.names import ATAN_CODES, SINE_CODES, atan_name, sine_names
 from al5d_fw.user_c.runtime import UserCode, UserCodeError
-from al5d_fw.user_c.worker import ATAN_CODES, SINE_CODES, atan_name, sine_names
 
 Int8Array = npt.NDArray[np.int8]
 Int32Array = npt.NDArray[np.int32]
@@ -176,22 +177,12 @@ class VectorKinematics:
         self.workers = max(1, workers)
         self._owned = UserCode(config) if config.uses_c and user is None else None
         self.user = user if user is not None else self._owned
-        c = frozenset() if self.user is None else self.user.present
-        sin_name, cos_name = sine_names(config)
+        self._c = c = frozenset() if self.user is None else self.user.present
         self._c_atan2 = atan_name(config) if atan_name(config) in c else None
         self._c_sqrt = "twin_sqrt_f32" in c
         self._c_inverse = "twin_kin_inverse" in c
         self._c_forward = "twin_kin_forward" in c
         self._c_pwm = "twin_pwm_match" in c
-        turn = np.arange(TURN_MASK + 1, dtype=np.int32)
-        self._sin = (
-            self._c_turn(sin_name) if sin_name in c else sine_lut(config.sine, config.sine_table)
-        )
-        self._cos = (
-            self._c_turn(cos_name)
-            if cos_name in c
-            else np.take(self._sin, (turn + QUARTER_TURN) & TURN_MASK)
-        )
         self._atan = atan_lut(config.atan, config.atan_table)
         self._round_angles = config.angles == "round"
         self._round_products = config.products == "round"
@@ -222,6 +213,26 @@ class VectorKinematics:
         values = self._call("trig", name, turn, caller=name)
         lut: Int32Array = values.astype(np.int32)
         return lut
+
+    @cached_property
+    def _sin(self) -> Int32Array:
+        """The Q15 sine of every binary angle of one turn: the user's, else the profile's
+        (on the configuration's table). Built when first used."""
+        name = sine_names(self.config)[0]
+        if name in self._c:
+            return self._c_turn(name)
+        return sine_lut(self.config.sine, self.config.sine_table)
+
+    @cached_property
+    def _cos(self) -> Int32Array:
+        """The Q15 cosine of one turn: the user's, else sin((u + 0x2000) & 0x7FFF) of
+        :attr:`_sin` (eq. 21, on the user's sine if the C has one)."""
+        name = sine_names(self.config)[1]
+        if name in self._c:
+            return self._c_turn(name)
+        turn = np.arange(TURN_MASK + 1, dtype=np.int32)
+        cos: Int32Array = np.take(self._sin, (turn + QUARTER_TURN) & TURN_MASK)
+        return cos
 
     # ------------------------------------------------------------ fixmath
 
@@ -323,41 +334,56 @@ class VectorKinematics:
         ``previous_q0``: centidegrees, one value or one per pose, kept for a target on the
         z axis (x == y == 0).
         """
+        return self.start_inverse(poses, previous_q0)()
+
+    def start_inverse(
+        self, poses: npt.ArrayLike, previous_q0: npt.ArrayLike = 0
+    ) -> Callable[[], InverseResult]:
+        """:meth:`inverse`, started: with the user's twin_kin_inverse the poses go to its
+        child process now, and the function returned waits for the answer (call it once),
+        so that this process can work meanwhile; otherwise the function computes it."""
         p = as_poses(poses)
         n = len(p)
         prev = np.broadcast_to(_as_int32(previous_q0, -(1 << 31), (1 << 31) - 1, "previous_q0"), n)
-        cols = [np.ascontiguousarray(p[:, k]) for k in range(6)]
         prev = np.ascontiguousarray(prev)
-        reason = np.zeros(n, dtype=np.int8)
-        q = np.zeros((n, 6), dtype=np.int32)
+        if self._c_inverse:
+            return self._c_inverse_call(p, prev)
+        cols = [np.ascontiguousarray(p[:, k]) for k in range(6)]
 
-        block = self._c_inverse_block if self._c_inverse else self._inverse_block
+        def compute() -> InverseResult:
+            reason = np.zeros(n, dtype=np.int8)
+            q = np.zeros((n, 6), dtype=np.int32)
 
-        def kernel(part: slice) -> None:
-            reason[part], q[part] = block([c[part] for c in cols], prev[part])
+            def kernel(part: slice) -> None:
+                reason[part], q[part] = self._inverse_block([c[part] for c in cols], prev[part])
 
-        self._blocks(kernel, n)
-        return InverseResult(reason, q)
+            self._blocks(kernel, n)
+            return InverseResult(reason, q)
 
-    def _c_inverse_block(
-        self, cols: list[Int32Array], prev: Int32Array
-    ) -> tuple[Int8Array, Int32Array]:
-        """One block through the user's twin_kin_inverse: its status codes are the reason
-        codes (UserCodeError for one outside 0..9), q where the status is 0."""
-        poses = np.ascontiguousarray(np.stack(cols, axis=1))
-        config = self.config
-        codes = SINE_CODES[config.sine], ATAN_CODES[config.atan]
+        return compute
+
+    def _c_inverse_call(self, poses: Int32Array, prev: Int32Array) -> Callable[[], InverseResult]:
+        """All poses through the user's twin_kin_inverse in one request: its status codes
+        are the reason codes (UserCodeError for one outside 0..9), q where the status is 0."""
+        assert self.user is not None
+        codes = SINE_CODES[self.config.sine], ATAN_CODES[self.config.atan]
         caller = "twin_kin_inverse"
-        status, q = self._call("inverse", poses, np.ascontiguousarray(prev), *codes, caller=caller)
-        bad = np.flatnonzero((status < 0) | (status > len(REASONS)))
-        if bad.size:
-            pose = [int(v) for v in poses[bad[0]]]
-            problem = (
-                f"returned status {int(status[bad[0]])} for pose {pose}, not 0..{len(REASONS)}"
-            )
-            raise UserCodeError(caller, problem)
-        q[status != REACHABLE] = 0
-        return status.astype(np.int8), q
+        pending = self.user.submit(
+            "inverse", np.ascontiguousarray(poses), prev, *codes, caller=caller
+        )
+
+        def result() -> InverseResult:
+            status, q = pending()
+            bad = np.flatnonzero((status < 0) | (status > len(REASONS)))
+            if bad.size:
+                pose = [int(v) for v in poses[bad[0]]]
+                code = int(status[bad[0]])
+                problem = f"returned status {code} for pose {pose}, not 0..{len(REASONS)}"
+                raise UserCodeError(caller, problem)
+            q[status != REACHABLE] = 0
+            return InverseResult(status.astype(np.int8), q)
+
+        return result
 
     def _inverse_block(
         self, cols: list[Int32Array], prev: Int32Array

@@ -29,8 +29,9 @@ A configuration is written as a spec string (:func:`parse_config`, :meth:`~Kinem
 comma-separated ``key=value`` items with the keys of :data:`KEYS`, a ``SINE/ATAN`` shorthand
 (``cmsis-linear/nolerp``) or a bare profile name (``cmsis-linear``, ``nolerp``); ``default``
 or an empty string is the firmware. ``c=FILE.c+FILE2.c`` names C sources; an empty value
-(``c=``, ``angles=``) puts that key back to the firmware's choice, which matters where a spec
-is laid over another configuration (:func:`overlay_config`, e.g. a scenario's own).
+(``c=``, ``angles=``) puts that key back to the firmware's choice (``c=`` drops ``cflags``
+too), which matters where a spec is laid over another configuration (:func:`overlay_config`,
+e.g. a scenario's own).
 
 :class:`Routines` is the scalar port's side of a configuration: the primitive routines and
 constants the kinematics run on, resolved once (:func:`port_routines`).
@@ -307,6 +308,8 @@ def overlay_config(
     items = _split(spec)
     sine = cast(SineProfile, items["sine"] or DEFAULT_CONFIG.sine) if "sine" in items else base.sine
     changes = {_FIELDS[key]: _value(key, text, sine, base_dir) for key, text in items.items()}
+    if changes.get("c_sources") == () and "cflags" not in items:
+        changes["cflags"] = ""  # no C, no flags for it
     return replace(base, **changes)  # type: ignore[arg-type]
 
 

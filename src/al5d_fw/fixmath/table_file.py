@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -48,12 +48,12 @@ class TableFileError(ValueError):
 @dataclass(frozen=True, slots=True)
 class Table:
     """A user-supplied lookup table: ``values`` in index order, ``source`` where it came
-    from (the path as given), ``sha256`` the hex digest of the file's bytes (empty for a
-    table given as text)."""
+    from (the path as given: not part of a table's identity), ``sha256`` the hex digest of
+    the file's bytes (empty for a table given as text)."""
 
     kind: TableKind
     values: tuple[int, ...]
-    source: str
+    source: str = field(compare=False)
     sha256: str = ""
 
 

@@ -96,7 +96,12 @@ def add_build_arguments(group: argparse._ActionsContainer, cflags: bool = True) 
 def math_from_args(args: argparse.Namespace, base: KinematicsConfig) -> KinematicsConfig:
     """``base`` with ``--config`` laid over it, then ``--c``, ``--cflags``, ``--cc`` and
     ``--c-timeout`` (ConfigError for a bad spec or file)."""
-    from al5d_fw.firmware.fixed_point import overlay_config, with_c
+    from al5d_fw.firmware.fixed_point import ConfigError, overlay_config, with_c
 
+    for path in args.c_sources or ():
+        if path.suffix == ".toml":
+            raise ConfigError(
+                f"--c takes C files, and {path} looks like a scenario: put it before --c"
+            )
     math = overlay_config(base, getattr(args, "config", None) or "")
     return with_c(math, args.c_sources or (), args.cflags, cc=args.cc, timeout=args.c_timeout)

@@ -2,7 +2,7 @@
 
 - :class:`ChildProcess`: one child (al5d_fw.user_c.worker) holding the user's library;
   every call waits at most a given time; a child that dies or stalls becomes a
-  :class:`UserCodeError` naming the routine that was running (the child's marker).
+  :class:`UserCodeError` naming the routine that was running (the shared file).
 - :class:`UserCode`: a C configuration ready to call: compiled (al5d_fw.user_c.build),
   loaded in its child, checked against the configuration (:func:`check_used`).
 - :class:`CKinematics`: kinematic.c and pwm.c's angle -> match conversion as linked with
@@ -15,26 +15,38 @@
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
+import os
+import pickle
 import signal
+import socket
+import subprocess
+import sys
 import threading
 import weakref
 from collections import Counter
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from multiprocessing.connection import Connection
-from multiprocessing.process import BaseProcess
+from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
 
+import numpy as np
+
+import al5d_fw
 from al5d_fw.firmware.common import JointAngles, Pose
 from al5d_fw.firmware.fixed_point import ConfigError, KinematicsConfig
 from al5d_fw.firmware.kinematic import REASONS, Kinematics, PortKinematics, Unreachable
 from al5d_fw.fixmath.c_int import wrap_int16
 from al5d_fw.user_c.build import BuildError, Library, build
-from al5d_fw.user_c.worker import NAMES, atan_name, serve, sine_names
+from al5d_fw.user_c.names import NAMES, atan_name, sine_names
+from al5d_fw.user_c.shared import DATA_OFFSET, ArrayRef, Shared, request_size
+from al5d_fw.user_c.worker import Setup
 
 STARTUP_TIMEOUT_S = 60.0
 """Seconds a child may take to start and load the libraries."""
+SOCKET_BUFFER = 8 << 20
+"""Send buffer asked for on both ends (the system caps it, e.g. at net.core.wmem_max): a
+batch of poses crosses in few turns of the two processes."""
 CYCLES_PER_MS = 100_000
 """CPU cycles per millisecond, for the virtual time in messages."""
 
@@ -90,15 +102,20 @@ class ChildProcess:
     :meth:`start` starts it and returns the header functions the library defines;
     :meth:`call` sends one request and waits for the answer at most ``timeout`` seconds.
     After a crash or a timeout the child is gone (:attr:`running` is False).
+
+    The child is ``python -m al5d_fw.user_c.worker`` (not multiprocessing's spawn, which
+    would run the importing program's main module again): the requests go over a socket
+    pair, the setup over its stdin; the running routine's number and the arrays of batched
+    calls go through a file both map (:class:`~al5d_fw.user_c.shared.Shared`). What the
+    user's C prints goes to this process's stderr.
     """
 
     def __init__(self, library: Library, config: KinematicsConfig) -> None:
         self.library = library
         self.config = config
-        self._context = multiprocessing.get_context("spawn")
-        self._marker = self._context.RawValue("i", 0)
-        self._process: BaseProcess | None = None
+        self._process: subprocess.Popen[bytes] | None = None
         self._conn: Connection | None = None
+        self._shared: Shared | None = None
 
     @property
     def running(self) -> bool:
@@ -108,16 +125,28 @@ class ChildProcess:
     def start(self, timeout: float = STARTUP_TIMEOUT_S) -> frozenset[str]:
         """Start the child; the names of crosscheck.h the library defines (BuildError if it
         does not load, UserCodeError if the child dies or stalls while loading)."""
-        parent, child = self._context.Pipe()
-        process = self._context.Process(
-            target=serve,
-            args=(child, self.library.user, self.library.driver, self.config, self._marker),
-            name="al5d-user-c",
-            daemon=True,
-        )
-        process.start()
+        self._shared = Shared.create()
+        parent, child = socket.socketpair()
+        for end in (parent, child):
+            end.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
+        command = [sys.executable, "-m", "al5d_fw.user_c.worker"]
+        options: dict[str, Any] = {"stdin": subprocess.PIPE, "stdout": _stderr(), "env": _env()}
+        if sys.platform == "win32":
+            process = subprocess.Popen([*command, "share"], **options)
+            shared = child.share(process.pid)
+        else:
+            process = subprocess.Popen(
+                [*command, str(child.fileno())], pass_fds=(child.fileno(),), **options
+            )
+            shared = b""
         child.close()
-        self._process, self._conn = process, parent
+        self._process, self._conn = process, Connection(parent.detach())
+        config = pickle.dumps(self.config)
+        setup = Setup(self.library.user, self.library.driver, config, self._shared.path)
+        assert process.stdin is not None
+        with contextlib.suppress(OSError):
+            process.stdin.write(pickle.dumps((shared, setup)))
+            process.stdin.close()
         kind, value = self._receive(timeout, "loading the library")
         if kind == "error":
             self.close()
@@ -127,17 +156,39 @@ class ChildProcess:
 
     def call(self, method: str, *args: Any, timeout: float, caller: str = "") -> Any:
         """One request, its answer within ``timeout`` seconds; UserCodeError otherwise."""
-        if self._conn is None:
+        self.send(method, *args, caller=caller)
+        return self.answer(timeout, caller or method)
+
+    def send(self, method: str, *args: Any, caller: str = "") -> None:
+        """Send one request (:meth:`answer` waits for its answer); its arrays go through
+        the shared file."""
+        if self._conn is None or self._shared is None:
             raise UserCodeError(caller or method, "cannot be called: its process has ended")
+        shared = self._shared
+        arrays = [a for a in args if isinstance(a, np.ndarray)]
+        if arrays:
+            shared.grow(request_size(arrays))
+            refs = iter(shared.put(arrays, DATA_OFFSET)[0])
+            args = tuple(next(refs) if isinstance(a, np.ndarray) else a for a in args)
         try:
-            self._conn.send((method, *args))
+            self._conn.send((method, shared.size, *args))
         except OSError:
             self._receive(0.0, caller or method)  # the child is gone: raises with its end
-        kind, value = self._receive(timeout, caller or method)
+
+    def answer(self, timeout: float, doing: str) -> Any:
+        """The answer to the request sent last, within ``timeout`` seconds (its arrays
+        copied out of the shared file)."""
+        kind, value = self._receive(timeout, doing)
         if kind == "raised":
-            raise UserCodeError(caller or method, f"failed: {value}")
+            raise UserCodeError(doing, f"failed: {value}")
         if kind != "done":
-            raise UserCodeError(caller or method, f"failed in the child process: {value}")
+            raise UserCodeError(doing, f"failed in the child process: {value}")
+        assert self._shared is not None
+        if isinstance(value, ArrayRef):
+            return self._shared.take(value)
+        if isinstance(value, tuple):
+            shared = self._shared
+            return tuple(shared.take(v) if isinstance(v, ArrayRef) else v for v in value)
         return value
 
     def _receive(self, wait: float, doing: str) -> tuple[str, Any]:
@@ -149,8 +200,10 @@ class ChildProcess:
                 message: tuple[str, Any] = self._conn.recv()
                 return message
         except (EOFError, OSError):
-            self._process.join(5.0)
-            code = self._process.exitcode
+            try:
+                code: int | None = self._process.wait(5.0)
+            except subprocess.TimeoutExpired:
+                code = None
             routine = self._routine()
             self._discard()
             raise UserCodeError(routine or doing, exit_text(code), doing, "crashed") from None
@@ -160,28 +213,60 @@ class ChildProcess:
         raise UserCodeError(routine or doing, problem, doing, "timeout")
 
     def _routine(self) -> str:
-        """The user's function the child was in (its marker), or empty."""
-        code = int(self._marker.value)
+        """The user's function the child was in (the shared file says), or empty."""
+        code = 0 if self._shared is None else self._shared.value
         return NAMES[code - 1] if 0 < code <= len(NAMES) else ""
 
     def _discard(self) -> None:
         """Kill the child (if alive) and forget it."""
         if self._process is not None:
-            if self._process.is_alive():
+            if self._process.poll() is None:
                 self._process.kill()
-            self._process.join()
-            self._process.close()
+            self._process.wait()
         if self._conn is not None:
             self._conn.close()
-        self._process = self._conn = None
+        if self._shared is not None:
+            self._shared.close()
+        self._process = self._conn = self._shared = None
 
     def close(self) -> None:
-        """End the child: asked to quit, killed if it does not within a second."""
-        if self._conn is not None and self._process is not None:
-            with contextlib.suppress(OSError):
-                self._conn.send(None)
-            self._process.join(1.0)
-        self._discard()
+        """End the child: asked to quit (so that it ends as a program does: what the user's
+        C printed is flushed), reaped by a thread of its own, not waited for here."""
+        process, conn = self._process, self._conn
+        if process is None or conn is None:
+            self._discard()
+            return
+        with contextlib.suppress(OSError):
+            conn.send(None)
+        conn.close()
+        if self._shared is not None:
+            self._shared.close()
+        self._process = self._conn = self._shared = None
+        threading.Thread(target=_reap, args=(process,), daemon=True).start()
+
+
+def _reap(process: subprocess.Popen[bytes]) -> None:
+    """Wait for a child that was asked to quit; kill it if it has not within a second."""
+    try:
+        process.wait(1.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
+def _stderr() -> int | None:
+    """This process's stderr as a file descriptor for the child's stdout (None: inherit)."""
+    try:
+        return sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def _env() -> dict[str, str]:
+    """The child's environment: ours, with this al5d_fw first on its module path."""
+    root = str(Path(al5d_fw.__file__).resolve().parent.parent)
+    path = os.environ.get("PYTHONPATH", "")
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, path) if p)}
 
 
 def _close_child(child: ChildProcess) -> None:
@@ -262,8 +347,30 @@ class UserCode:
 
     def call(self, method: str, *args: Any, caller: str = "") -> Any:
         """One request to the child (al5d_fw.user_c.worker); UserCodeError on a failure."""
-        with self._lock:
-            return self._child.call(method, *args, timeout=self.config.c_timeout, caller=caller)
+        return self.submit(method, *args, caller=caller)()
+
+    def submit(self, method: str, *args: Any, caller: str = "") -> Callable[[], Any]:
+        """Send one request now; the function returned waits for its answer (call it
+        exactly once: no other request reaches the child before it is called)."""
+        self._lock.acquire()
+        try:
+            self._child.send(method, *args, caller=caller)
+        except BaseException:
+            self._lock.release()
+            raise
+        collected = False
+
+        def answer() -> Any:
+            nonlocal collected
+            if collected:
+                raise RuntimeError(f"the answer to {method!r} was already collected")
+            collected = True
+            try:
+                return self._child.answer(self.config.c_timeout, caller or method)
+            finally:
+                self._lock.release()
+
+        return answer
 
     def reset(self) -> None:
         """A system reset: a fresh copy of the library (its statics as after loading) and
@@ -318,9 +425,9 @@ class CKinematics:
         """Match counts MR1..MR6, one conversion per joint."""
         if not self._c_matches:
             return self.port.matches(q)
-        values: tuple[int, ...] = self.user.call(
-            "matches_one", tuple(q), caller="angle -> match conversion"
-        )
+        self.calls["matches"] += 1
+        caller = "angle -> match conversion"
+        values: tuple[int, ...] = self.user.call("matches_one", tuple(q), caller=caller)
         return values
 
     def reset(self) -> None:

@@ -1,91 +1,72 @@
 """The child process that runs a user's C: the user's library is loaded and called only here.
 
-:func:`serve` runs in a process started with multiprocessing's ``spawn`` method (a fresh
-interpreter importing this module, ctypes and numpy), so a crash in the user's C (a NULL
+:func:`serve` runs in a process of its own (``python -m al5d_fw.user_c.worker``, started
+by al5d_fw.user_c.runtime.ChildProcess), so a crash in the user's C (a NULL
 dereference: SIGSEGV, an abort, ``exit()``) ends this process only, and an endless loop
 stalls it only; the parent (:mod:`al5d_fw.user_c.runtime`) reports either. Before every call
 into the user's library the child writes the routine's number (1 + its index in
-:data:`NAMES`) into a shared ``marker`` and 0 after it, so the parent can name the routine
+:data:`NAMES`) into the shared file and 0 after it, so the parent can name the routine
 that crashed or hangs.
 
 Messages on the connection, each a tuple:
 
 - child, once loaded: ``("loaded", names)``, the names of crosscheck.h the user's library
   defines (a frozenset), or ``("error", text)`` if a library does not load;
-- parent: ``(method, *args)``; the child answers ``("done", result)``, or ``("raised",
-  text)`` when the port's Python code around the user's routines refused a value;
+- parent: ``(method, size, *args)``, ``size`` the shared file's (al5d_fw.user_c.shared),
+  arrays as ArrayRefs into it; the child answers ``("done", result)`` (its arrays as
+  ArrayRefs too, where they fit), or ``("raised", text)`` when the port's Python code
+  around the user's routines refused a value;
 - parent: ``None`` ends the child.
 
 Methods: ``init`` (``twin_init()``), ``reset`` (a fresh copy of the library, its static
 variables as after loading, then ``twin_init()``), the batched loops of
 crosscheck_driver.c (:class:`Driver`: ``trig``, ``atan2``, ``sqrt``, ``inverse``,
 ``forward``, ``pwm``; numpy arrays in and out) and the firmware's calls one at a time
-(:class:`Firmware`: ``inverse_one``, ``forward_one``, ``matches_one``), which run the port's
-kinematics with the user's routines in place of the port's where the library defines them.
+(:class:`~al5d_fw.user_c.calls.FirmwareCalls`: ``inverse_one``, ``forward_one``,
+``matches_one``), which run the port's kinematics with the user's routines in place of the
+port's where the library defines them; the firmware's modules are imported only then.
 """
 
 from __future__ import annotations
 
 import ctypes
-import dataclasses
+import pickle
 import shutil
 import signal
+import socket
 import sys
-from collections.abc import Callable
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
-from al5d_fw.firmware.common import JointAngles, Pose
-from al5d_fw.firmware.fixed_point import KinematicsConfig, Routines, cosine_of, port_routines
-from al5d_fw.firmware.kinematic import REASONS, Unreachable, inverse_kinematics
-from al5d_fw.firmware.kinematic import forward_kinematics as port_forward
-from al5d_fw.firmware.pwm import joint_matches
+from al5d_fw.user_c.names import NAMES
+from al5d_fw.user_c.shared import DATA_OFFSET, ArrayRef, Shared
 
-NAMES = (
-    "twin_init",
-    "twin_sin_q15_cubic",
-    "twin_cos_q15_cubic",
-    "twin_sin_q15_linear",
-    "twin_cos_q15_linear",
-    "twin_atan2_lookup",
-    "twin_atan2_lookup_nolerp",
-    "twin_sqrt_f32",
-    "twin_pwm_match",
-    "twin_kin_inverse",
-    "twin_kin_forward",
-)
-"""The functions of crosscheck.h."""
-SINE_CODES = {"cmsis-cubic": 0, "cmsis-linear": 1}
-ATAN_CODES = {"lerp": 0, "nolerp": 1}
-"""The profile arguments of twin_kin_inverse / twin_kin_forward (crosscheck.h)."""
+if TYPE_CHECKING:
+    from al5d_fw.user_c.calls import FirmwareCalls
+
 PR_SET_PDEATHSIG = 1
 """prctl option (linux/prctl.h): the signal this process gets when its parent exits."""
 
 I16 = npt.NDArray[np.int16]
 I32 = npt.NDArray[np.int32]
 F32 = npt.NDArray[np.float32]
-Int6 = tuple[int, int, int, int, int, int]
 
 
-def sine_names(config: KinematicsConfig) -> tuple[str, str]:
-    """The header's sine and cosine of the configuration's sine profile."""
-    flavour = "cubic" if config.sine == "cmsis-cubic" else "linear"
-    return f"twin_sin_q15_{flavour}", f"twin_cos_q15_{flavour}"
+@dataclass(frozen=True)
+class Setup:
+    """What the child is started with: the libraries, the configuration (pickled: it is
+    unpickled, and the firmware imported, only when the firmware first calls), the shared
+    file (al5d_fw.user_c.shared)."""
 
-
-def atan_name(config: KinematicsConfig) -> str:
-    """The header's atan2Lookup of the configuration's atan profile."""
-    return "twin_atan2_lookup" if config.atan == "lerp" else "twin_atan2_lookup_nolerp"
-
-
-class Marker(Protocol):
-    """The shared value the child writes the running routine's number into."""
-
-    value: int
+    user_lib: Path
+    driver_lib: Path
+    config: bytes
+    shared: Path
 
 
 def _ptr(dtype: Any) -> Any:
@@ -95,9 +76,9 @@ def _ptr(dtype: Any) -> Any:
 class Driver:
     """The C loops of crosscheck_driver.c, each taking a function of the user's library."""
 
-    def __init__(self, lib: ctypes.CDLL, user: ctypes.CDLL, marker: Marker) -> None:
+    def __init__(self, lib: ctypes.CDLL, user: ctypes.CDLL, shared: Shared) -> None:
         self.user = user
-        self.marker = marker
+        self.shared = shared
         size, cint, vp = ctypes.c_size_t, ctypes.c_int, ctypes.c_void_p
         i32 = _ptr(np.int32)
         signatures: dict[str, list[Any]] = {
@@ -125,10 +106,10 @@ class Driver:
             fn.argtypes, fn.restype = [], None
             self._mark("twin_init")
             fn()
-            self.marker.value = 0
+            self.shared.value = 0
 
     def _mark(self, name: str) -> None:
-        self.marker.value = NAMES.index(name) + 1
+        self.shared.value = NAMES.index(name) + 1
 
     def _address(self, name: str) -> int:
         """The address of the user's function ``name``, marked as the routine running."""
@@ -178,135 +159,26 @@ class Driver:
         return out
 
 
-class Firmware:
-    """The firmware's calls one at a time: the port's kinematics on the configuration's
-    routines, each replaced by the user's where the library defines it (the user's
-    twin_kin_inverse / twin_kin_forward replace the whole kinematics)."""
-
-    def __init__(self, user: ctypes.CDLL, config: KinematicsConfig, marker: Marker) -> None:
-        self.user = user
-        self.marker = marker
-        self.config = config
-        self.routines = self._routines(port_routines(config))
-        self._ik = self._function("twin_kin_inverse", ctypes.c_int)
-        self._fk = self._function("twin_kin_forward", None)
-
-    def _function(self, name: str, restype: Any) -> Any:
-        """The user's function ``name`` (None if not defined) with its result type set."""
-        if not hasattr(self.user, name):
-            return None
-        fn = getattr(self.user, name)
-        fn.restype = restype
-        return fn
-
-    def _marked(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
-        code, marker = NAMES.index(name) + 1, self.marker
-
-        def call(*args: Any) -> Any:
-            marker.value = code
-            result = fn(*args)
-            marker.value = 0
-            return result
-
-        return call
-
-    def _routines(self, port: Routines) -> Routines:
-        changes: dict[str, Any] = {}
-        sin_name, cos_name = sine_names(self.config)
-        i16, cint = ctypes.c_int16, ctypes.c_int
-        sin = self._c(sin_name, [i16], i16)
-        if sin is not None:
-            changes["sin"] = sin
-            changes["cos"] = cosine_of(sin)
-        cos = self._c(cos_name, [i16], i16)
-        if cos is not None:
-            changes["cos"] = cos
-        atan2 = self._c(atan_name(self.config), [cint, cint], ctypes.c_uint16)
-        if atan2 is not None:
-            changes["atan2"] = _checked_atan2(atan2)
-        float_p = ctypes.POINTER(ctypes.c_float)
-        sqrt = self._c("twin_sqrt_f32", [ctypes.c_float, float_p], ctypes.c_int32)
-        if sqrt is not None:
-            changes["sqrt"] = _sqrt_of(sqrt)
-        pwm = self._c("twin_pwm_match", [cint, ctypes.c_int32], ctypes.c_int32)
-        if pwm is not None:
-            changes["match_value"] = pwm
-        return dataclasses.replace(port, **changes)
-
-    def _c(self, name: str, argtypes: list[Any], restype: Any) -> Callable[..., Any] | None:
-        fn = self._function(name, restype)
-        if fn is None:
-            return None
-        fn.argtypes = argtypes
-        return self._marked(name, fn)
-
-    def inverse_one(self, pose: Int6, prev_q0: int) -> tuple[int, Int6]:
-        """Inverse kinematics of one pose: (status, q) as twin_kin_inverse gives them
-        (0 and the joints, or 1 + the index of the failed check)."""
-        if self._ik is not None:
-            q = (ctypes.c_int32 * 6)()
-            status = self._marked("twin_kin_inverse", self._ik)(
-                (ctypes.c_int32 * 6)(*pose),
-                ctypes.c_int32(prev_q0),
-                SINE_CODES[self.config.sine],
-                ATAN_CODES[self.config.atan],
-                q,
-            )
-            return int(status), (q[0], q[1], q[2], q[3], q[4], q[5])
-        result = inverse_kinematics(Pose(*pose), prev_q0, self.routines)
-        if isinstance(result, Unreachable):
-            return REASONS.index(result.reason) + 1, (0, 0, 0, 0, 0, 0)
-        return 0, (result.q0, result.q1, result.q2, result.q3, result.q4, result.q5)
-
-    def forward_one(self, q: Int6) -> Int6:
-        """Forward kinematics of one joint vector: the pose's six int32 values."""
-        if self._fk is not None:
-            pose = (ctypes.c_int32 * 6)()
-            self._marked("twin_kin_forward", self._fk)(
-                (ctypes.c_int32 * 6)(*q), SINE_CODES[self.config.sine], pose
-            )
-            return (pose[0], pose[1], pose[2], pose[3], pose[4], pose[5])
-        return port_forward(JointAngles(*q), self.routines).to_wire()
-
-    def matches_one(self, q: Int6) -> tuple[int, ...]:
-        """Match counts of the six joints, one conversion per joint."""
-        return joint_matches(JointAngles(*q), self.routines.match_value)
-
-
-def _checked_atan2(fn: Callable[[int, int], int]) -> Callable[[int, int], int]:
-    """The user's atan2Lookup behind the port's domain rule (|x|, |y| < 2^19: the
-    firmware's 32-bit ``y << 12`` would overflow; the port refuses such inputs loudly)."""
-    limit = 1 << 19
-
-    def atan2(x: int, y: int) -> int:
-        if abs(x) >= limit or abs(y) >= limit:
-            raise ValueError(f"atan2Lookup({x}, {y}): |x| and |y| must be below 2**19")
-        return int(fn(x, y))
-
-    return atan2
-
-
-def _sqrt_of(fn: Callable[..., Any]) -> Callable[[np.float32], tuple[int, np.float32]]:
-    """The user's arm_sqrt_f32 as the port's routine: (status, float32 output); the output
-    is 0.0 unless the function writes it."""
-
-    def sqrt(value: np.float32) -> tuple[int, np.float32]:
-        out = ctypes.c_float(0.0)
-        status = fn(float(value), ctypes.byref(out))
-        return int(status), np.float32(out.value)
-
-    return sqrt
-
-
 class Loaded:
-    """The libraries of one (re)load: the driver's loops and the firmware's calls."""
+    """The libraries of one (re)load: the driver's loops, and the firmware's calls
+    (:mod:`al5d_fw.user_c.calls`, built on first use)."""
 
-    def __init__(
-        self, user_lib: Path, driver_lib: Path, config: KinematicsConfig, marker: Marker
-    ) -> None:
-        user = ctypes.CDLL(str(user_lib))
-        self.driver = Driver(ctypes.CDLL(str(driver_lib)), user, marker)
-        self.firmware = Firmware(user, config, marker)
+    def __init__(self, user_lib: Path, driver_lib: Path, config: bytes, shared: Shared) -> None:
+        self.user = ctypes.CDLL(str(user_lib))
+        self.driver = Driver(ctypes.CDLL(str(driver_lib)), self.user, shared)
+        self.config = config
+        self.shared = shared
+        self._firmware: FirmwareCalls | None = None
+
+    @property
+    def firmware(self) -> FirmwareCalls:
+        """The firmware's calls on this load of the library."""
+        if self._firmware is None:
+            from al5d_fw.user_c.calls import FirmwareCalls
+
+            config = pickle.loads(self.config)
+            self._firmware = FirmwareCalls(self.user, config, self.shared)
+        return self._firmware
 
 
 def _follow_the_parent() -> None:
@@ -320,14 +192,12 @@ def _follow_the_parent() -> None:
 class _Session:
     """The child's state: the current load of the libraries and the request table."""
 
-    def __init__(
-        self, user_lib: Path, driver_lib: Path, config: KinematicsConfig, marker: Marker
-    ) -> None:
+    def __init__(self, user_lib: Path, driver_lib: Path, config: bytes, shared: Shared) -> None:
         self.paths = (user_lib, driver_lib)
         self.config = config
-        self.marker = marker
+        self.shared = shared
         self.loads = 0
-        self.current = Loaded(user_lib, driver_lib, config, marker)
+        self.current = Loaded(user_lib, driver_lib, config, shared)
 
     def reset(self) -> None:
         """A fresh copy of the user's library (static variables as after loading), then
@@ -336,54 +206,66 @@ class _Session:
         user_lib, driver_lib = self.paths
         copy = user_lib.with_name(f"{user_lib.stem}.{self.loads}{user_lib.suffix}")
         shutil.copyfile(user_lib, copy)
-        self.current = Loaded(copy, driver_lib, self.config, self.marker)
+        self.current = Loaded(copy, driver_lib, self.config, self.shared)
         self.current.driver.init()
 
-    def handlers(self) -> dict[str, Callable[..., Any]]:
-        driver, firmware = self.current.driver, self.current.firmware
-        return {
-            "init": driver.init,
-            "reset": self.reset,
-            "trig": driver.trig,
-            "atan2": driver.atan2,
-            "sqrt": driver.sqrt,
-            "inverse": driver.inverse,
-            "forward": driver.forward,
-            "pwm": driver.pwm,
-            "inverse_one": firmware.inverse_one,
-            "forward_one": firmware.forward_one,
-            "matches_one": firmware.matches_one,
-        }
+    def handle(self, method: str, args: list[Any]) -> Any:
+        """Answer one request (KeyError for an unknown method)."""
+        if method == "reset":
+            return self.reset()
+        if method in DRIVER_METHODS:
+            return getattr(self.current.driver, method)(*args)
+        if method in FIRMWARE_METHODS:
+            return getattr(self.current.firmware, method)(*args)
+        raise KeyError(method)
+
+
+DRIVER_METHODS = frozenset({"init", "trig", "atan2", "sqrt", "inverse", "forward", "pwm"})
+"""The requests the driver's loops answer (arrays)."""
+FIRMWARE_METHODS = frozenset({"inverse_one", "forward_one", "matches_one"})
+"""The requests the firmware's calls answer (one pose or joint vector)."""
 
 
 def serve(
-    conn: Connection, user_lib: Path, driver_lib: Path, config: KinematicsConfig, marker: Marker
+    conn: Connection, user_lib: Path, driver_lib: Path, config: bytes, shared: Shared
 ) -> None:
     """The child's main loop (module docstring): load both libraries, then answer calls
     until told to stop or the parent is gone."""
     _follow_the_parent()
     try:
-        session = _Session(user_lib, driver_lib, config, marker)
+        session = _Session(user_lib, driver_lib, config, shared)
     except OSError as error:
         conn.send(("error", f"cannot load the compiled library: {error}"))
         return
     conn.send(("loaded", session.current.driver.present()))
-    handlers = session.handlers()
     while (request := _next_request(conn)) is not None:
-        method, *args = request
-        handler = handlers.get(method)
-        if handler is None:
+        method, size, *refs = request
+        shared.follow(size)
+        args = [shared.view(a) if isinstance(a, ArrayRef) else a for a in refs]
+        try:
+            result = session.handle(method, args)
+        except KeyError:
             conn.send(("error", f"unknown request {method!r}"))
             continue
-        try:
-            result = handler(*args)
         except Exception as error:  # the port's checks on the user's values: reported
-            marker.value = 0
+            shared.value = 0
             conn.send(("raised", f"{type(error).__name__}: {error}"))
             continue
-        if method == "reset":
-            handlers = session.handlers()
-        conn.send(("done", result))
+        end = max((a.offset + a.nbytes for a in refs if isinstance(a, ArrayRef)), default=0)
+        del args
+        conn.send(("done", _shared_result(result, shared, max(end, DATA_OFFSET))))
+
+
+def _shared_result(result: Any, shared: Shared, start: int) -> Any:
+    """``result`` with its arrays (an array, or a tuple holding arrays) copied into the
+    shared file after the request's and sent as ArrayRefs, where they fit."""
+    parts = result if isinstance(result, tuple) else (result,)
+    arrays = [p for p in parts if isinstance(p, np.ndarray)]
+    if not arrays or not shared.fits(arrays, start):
+        return result
+    refs = iter(shared.put(arrays, start)[0])
+    shared_parts = tuple(next(refs) if isinstance(p, np.ndarray) else p for p in parts)
+    return shared_parts if isinstance(result, tuple) else shared_parts[0]
 
 
 def _next_request(conn: Connection) -> tuple[Any, ...] | None:
@@ -393,3 +275,24 @@ def _next_request(conn: Connection) -> tuple[Any, ...] | None:
     except (EOFError, OSError):
         return None
     return request
+
+
+def main(argv: list[str]) -> None:
+    """``python -m al5d_fw.user_c.worker FD`` (POSIX: the inherited socket's descriptor) or
+    ``... share`` (Windows: the socket comes shared on stdin): the pickled ``(shared bytes,
+    Setup)`` on stdin, then :func:`serve`. The user's printing goes to stdout, which the
+    parent points at its stderr."""
+    shared, setup = pickle.loads(sys.stdin.buffer.read())
+    if sys.platform == "win32":
+        conn = Connection(socket.fromshare(shared).detach())
+    else:
+        conn = Connection(int(argv[0]))
+    shared = Shared(setup.shared)
+    try:
+        serve(conn, setup.user_lib, setup.driver_lib, setup.config, shared)
+    finally:
+        shared.close()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
