@@ -292,7 +292,7 @@ def _value(key: str, text: str, sine: SineProfile, base_dir: Path | None) -> obj
         kind: TableKind = sine if key == "sine-table" else "atan"
         path = Path(text) if base_dir is None or Path(text).is_absolute() else base_dir / text
         try:
-            return load_table(path, kind)
+            return load_table(path.absolute(), kind)
         except ValueError as error:
             raise ConfigError(str(error)) from error
     if key == "c":

@@ -34,7 +34,7 @@ import numpy as np
 
 import al5d_fw
 from al5d_fw.firmware.common import JointAngles, Pose
-from al5d_fw.firmware.fixed_point import ConfigError, KinematicsConfig
+from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, ConfigError, KinematicsConfig
 from al5d_fw.firmware.kinematic import REASONS, Kinematics, PortKinematics, Unreachable
 from al5d_fw.fixmath.c_int import wrap_int16
 from al5d_fw.user_c.build import BuildError, Library, build
@@ -42,6 +42,8 @@ from al5d_fw.user_c.names import NAMES, atan_name, sine_names
 from al5d_fw.user_c.shared import DATA_OFFSET, ArrayRef, Shared, request_size
 from al5d_fw.user_c.worker import Setup
 
+IK, FK = "twin_kin_inverse", "twin_kin_forward"
+"""The header's kinematics: each replaces the port's (and every routine the port's calls)."""
 STARTUP_TIMEOUT_S = 60.0
 """Seconds a child may take to start and load the libraries."""
 SOCKET_BUFFER = 8 << 20
@@ -273,16 +275,12 @@ def _close_child(child: ChildProcess) -> None:
     child.close()
 
 
-IK_NAMES = ("twin_kin_inverse",)
-FK_NAMES = ("twin_kin_forward",)
-
-
 def check_used(config: KinematicsConfig, present: Collection[str]) -> None:
     """ConfigError if the C defines none of the routines the configuration calls, or a knob
     or table would have no effect because the C replaces every routine it changes."""
     sin_name, cos_name = sine_names(config)
     atan = atan_name(config)
-    called = (sin_name, cos_name, atan, "twin_sqrt_f32", "twin_pwm_match", *IK_NAMES, *FK_NAMES)
+    called = (sin_name, cos_name, atan, "twin_sqrt_f32", "twin_pwm_match", IK, FK)
     files = " + ".join(c.name for c in config.c_sources)
     if not any(name in present for name in called):
         defined = ", ".join(sorted(set(present) - {"twin_init"})) or "none"
@@ -290,14 +288,15 @@ def check_used(config: KinematicsConfig, present: Collection[str]) -> None:
             f"{files} defines none of the routines this configuration calls "
             f"({', '.join(called)}); it defines: {defined}"
         )
-    ik, fk = "twin_kin_inverse" in present, "twin_kin_forward" in present
+    ik, fk = IK in present, FK in present
+    default = DEFAULT_CONFIG
     dead = {
         "sine-table": config.sine_table is not None and (sin_name in present or (ik and fk)),
         "atan-table": config.atan_table is not None and (atan in present or ik),
-        f"angles={config.angles}": config.angles != "round" and ik and fk,
-        f"products={config.products}": config.products != "round" and ik and fk,
-        f"atan-bits={config.atan_bits}": config.atan_bits != 18 and ik,
-        f"pwm={config.pwm}": config.pwm != "truncate" and "twin_pwm_match" in present,
+        f"angles={config.angles}": config.angles != default.angles and ik and fk,
+        f"products={config.products}": config.products != default.products and ik and fk,
+        f"atan-bits={config.atan_bits}": config.atan_bits != default.atan_bits and ik,
+        f"pwm={config.pwm}": config.pwm != default.pwm and "twin_pwm_match" in present,
     }
     for item, is_dead in dead.items():
         if is_dead:
@@ -394,9 +393,9 @@ class CKinematics:
         self.port = PortKinematics(config)
         sin_name, cos_name = sine_names(config)
         atan = atan_name(config)
-        inverse = {sin_name, cos_name, atan, "twin_sqrt_f32", *IK_NAMES}
+        inverse = {sin_name, cos_name, atan, "twin_sqrt_f32", IK}
         self._c_inverse = bool(user.present & inverse)
-        self._c_forward = bool(user.present & {sin_name, cos_name, *FK_NAMES})
+        self._c_forward = bool(user.present & {sin_name, cos_name, FK})
         self._c_matches = user.provides("twin_pwm_match")
 
     def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
@@ -411,7 +410,7 @@ class CKinematics:
         if 0 < status <= len(REASONS):
             return Unreachable(REASONS[status - 1])
         problem = f"returned status {status}, not 0..{len(REASONS)}"
-        raise UserCodeError("twin_kin_inverse", problem, caller)
+        raise UserCodeError(IK, problem, caller)
 
     def forward(self, q: JointAngles) -> Pose:
         """Forward kinematics; the pose's int32 values stored into its int16 fields."""

@@ -29,12 +29,15 @@ port's where the library defines them; the firmware's modules are imported only 
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import os
 import pickle
 import shutil
 import signal
 import socket
 import sys
+import tempfile
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -196,17 +199,24 @@ class _Session:
         self.paths = (user_lib, driver_lib)
         self.config = config
         self.shared = shared
-        self.loads = 0
         self.current = Loaded(user_lib, driver_lib, config, shared)
 
     def reset(self) -> None:
         """A fresh copy of the user's library (static variables as after loading), then
-        its twin_init()."""
-        self.loads += 1
+        its twin_init(). The copy has a name of its own (other children may load the same
+        library) and is removed once loaded."""
         user_lib, driver_lib = self.paths
-        copy = user_lib.with_name(f"{user_lib.stem}.{self.loads}{user_lib.suffix}")
-        shutil.copyfile(user_lib, copy)
-        self.current = Loaded(copy, driver_lib, self.config, self.shared)
+        fd, name = tempfile.mkstemp(
+            prefix=f"{user_lib.stem}.", suffix=user_lib.suffix, dir=user_lib.parent
+        )
+        os.close(fd)
+        copy = Path(name)
+        try:
+            shutil.copyfile(user_lib, copy)
+            self.current = Loaded(copy, driver_lib, self.config, self.shared)
+        finally:
+            with contextlib.suppress(OSError):
+                copy.unlink()
         self.current.driver.init()
 
     def handle(self, method: str, args: list[Any]) -> Any:
