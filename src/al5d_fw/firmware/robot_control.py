@@ -26,7 +26,9 @@ the one it saw before the command: otherwise (MAIN preempted it during the inver
 kinematics) it drops them and the run ends.
 
 CPU time (Table 4) is spent through kernel.compute: inverse kinematics 105 us, forward
-36 us, angles -> match values 28 us.
+36 us, angles -> match values 28 us. The three are ``fw.kinematics`` (kinematic.c and pwm.c's
+conversion as linked: the port on the fixed-point configuration, or the user's C), called
+here exactly where the firmware calls them, whatever computes them.
 """
 
 from __future__ import annotations

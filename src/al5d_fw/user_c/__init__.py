@@ -3,7 +3,10 @@
 - :mod:`al5d_fw.user_c.build`: compiler discovery and the compile rules (crosscheck.h forced
   in, ``-ffp-contract=off``), shared with ``al5d-fw crosscheck``;
 - :mod:`al5d_fw.user_c.worker`: the child process, the only place the user's library is
-  loaded and called;
+  loaded and called; :mod:`al5d_fw.user_c.calls` the firmware's calls in it (the port's
+  kinematics on the user's routines), :mod:`al5d_fw.user_c.shared` the file both processes
+  map (the routine running, the arrays of batched calls), :mod:`al5d_fw.user_c.names` the
+  header's names;
 - :mod:`al5d_fw.user_c.runtime`: the parent's side: the child's life, time budget and
   failures (:class:`~al5d_fw.user_c.runtime.UserCodeError`), and the firmware's kinematics
   linked with the user's routines;
