@@ -232,10 +232,12 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     from al5d_fw.user_c.options import add_c_arguments
 
     def bless(args: argparse.Namespace) -> int:
-        from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG
-        from al5d_fw.scenario import load_scenario
+        from al5d_fw.firmware.fixed_point import KinematicsConfig
         from al5d_fw.scenario.bless import bless as bless_one
         from al5d_fw.user_c.options import math_from_args
+
+        def configure(own: KinematicsConfig) -> KinematicsConfig:
+            return math_from_args(args, own)
 
         overrides = args.config or args.c_sources or args.cflags
         found = sorted(Path("golden").glob("*.toml")) if args.all else []
@@ -247,11 +249,7 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         status = 0
         for path in paths:
             try:
-                math = None
-                if overrides:
-                    base = load_scenario(path).config.math if path.is_file() else DEFAULT_CONFIG
-                    math = math_from_args(args, base)
-                result = bless_one(path, math)
+                result = bless_one(path, configure if overrides else None)
             except ValueError as error:  # ScenarioError, ConfigError, BuildError
                 print(f"al5d-fw bless: {_one_line(error)}", file=sys.stderr)
                 status = 2

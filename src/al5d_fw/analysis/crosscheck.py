@@ -19,7 +19,7 @@ compared with the port bit for bit:
 - the forward kinematics: a grid and seeded draws of joint vectors inside the ranges.
 
 The user's library is loaded and called only in a child process
-(:mod:`al5d_fw.user_c.worker`, multiprocessing ``spawn``): a check whose C
+(:mod:`al5d_fw.user_c.worker`, ``python -m`` of its own): a check whose C
 code crashes (e.g. SIGSEGV) or runs longer than ``--timeout`` seconds in total is reported
 as ``<function>: crashed (SIGSEGV)`` or ``<function>: timed out after N s``, and the next
 check gets a new child. The kinematics grid is sent in chunks (flat memory) and may hold at

@@ -24,12 +24,13 @@ Every :class:`~al5d_fw.firmware.fixed_point.KinematicsConfig` runs here as on th
 the knobs change one documented step each, bit-identically to the scalar port (tests/analysis
 check it on random configurations), and a configuration with C sources calls the user's
 routines (al5d_fw.user_c) in batches: the sine and cosine once over one turn, atan2Lookup
-and the square root once per block of lanes and call site, twin_kin_inverse /
-twin_kin_forward once per block of poses, the match conversion once per joint over every
-int16. Tabulating the sine and the match values assumes the user's routines keep no state
-between calls (the board calls them one at a time, in the firmware's order). The lanes a
-routine sees are the ones the firmware would call it on (no atan2Lookup(0, 0) for q0 on the z
-axis, no square root of a pose that already failed).
+and the square root once per block of lanes and call site, twin_kin_inverse once per call
+(all poses in one request: :meth:`VectorKinematics.start_inverse` lets this process work
+meanwhile), twin_kin_forward once per block of joint vectors, the match conversion once per
+joint over every int16. Tabulating the sine and the match values assumes the user's routines
+keep no state between calls (the board calls them one at a time, in the firmware's order).
+The lanes a routine sees are the ones the firmware would call it on (no atan2Lookup(0, 0)
+for q0 on the z axis, no square root of a pose that already failed).
 """
 
 from __future__ import annotations
@@ -74,7 +75,16 @@ from al5d_fw.fixmath.atan2 import SAFE_LIMIT
 from al5d_fw.fixmath.blocks import BLOCK
 from al5d_fw.fixmath.c_int import c_div
 from al5d_fw.fixmath.sine import QUARTER_TURN, TURN_MASK
-from al5d_fw.user_c.names import ATAN_CODES, SINE_CODES, atan_name, sine_names
+from al5d_fw.user_c.names import (
+    ATAN_CODES,
+    FK,
+    IK,
+    PWM,
+    SINE_CODES,
+    SQRT,
+    atan_name,
+    sine_names,
+)
 from al5d_fw.user_c.runtime import UserCode, UserCodeError
 
 Int8Array = npt.NDArray[np.int8]
@@ -179,10 +189,10 @@ class VectorKinematics:
         self.user = user if user is not None else self._owned
         self._c = c = frozenset() if self.user is None else self.user.present
         self._c_atan2 = atan_name(config) if atan_name(config) in c else None
-        self._c_sqrt = "twin_sqrt_f32" in c
-        self._c_inverse = "twin_kin_inverse" in c
-        self._c_forward = "twin_kin_forward" in c
-        self._c_pwm = "twin_pwm_match" in c
+        self._c_sqrt = SQRT in c
+        self._c_inverse = IK in c
+        self._c_forward = FK in c
+        self._c_pwm = PWM in c
         self._atan = atan_lut(config.atan, config.atan_table)
         self._round_angles = config.angles == "round"
         self._round_products = config.products == "round"
@@ -367,10 +377,7 @@ class VectorKinematics:
         are the reason codes (UserCodeError for one outside 0..9), q where the status is 0."""
         assert self.user is not None
         codes = SINE_CODES[self.config.sine], ATAN_CODES[self.config.atan]
-        caller = "twin_kin_inverse"
-        pending = self.user.submit(
-            "inverse", np.ascontiguousarray(poses), prev, *codes, caller=caller
-        )
+        pending = self.user.submit("inverse", np.ascontiguousarray(poses), prev, *codes, caller=IK)
 
         def result() -> InverseResult:
             status, q = pending()
@@ -379,7 +386,7 @@ class VectorKinematics:
                 pose = [int(v) for v in poses[bad[0]]]
                 code = int(status[bad[0]])
                 problem = f"returned status {code} for pose {pose}, not 0..{len(REASONS)}"
-                raise UserCodeError(caller, problem)
+                raise UserCodeError(IK, problem)
             q[status != REACHABLE] = 0
             return InverseResult(status.astype(np.int8), q)
 
@@ -459,7 +466,7 @@ class VectorKinematics:
         """arm_sqrt_f32 of float32 lanes: (status, root); the user's if the C has one."""
         if self._c_sqrt:
             result: tuple[Int32Array, F32Array] = self._call(
-                "sqrt", np.ascontiguousarray(v), caller="twin_sqrt_f32"
+                "sqrt", np.ascontiguousarray(v), caller=SQRT
             )
             return result
         return sqrt_f32(v)
@@ -497,7 +504,7 @@ class VectorKinematics:
         the firmware's pose fields are."""
         q = np.ascontiguousarray(np.stack(cols, axis=1))
         code = SINE_CODES[self.config.sine]
-        pose = self._call("forward", q, code, caller="twin_kin_forward")
+        pose = self._call("forward", q, code, caller=FK)
         out: Int32Array = pose.astype(np.int16).astype(np.int32)
         return out
 
@@ -530,7 +537,7 @@ class VectorKinematics:
         cal = CALIBRATION[joint]
         a = _as_int32(values, -32768, 32767, "joint values")
         if self._c_pwm:
-            out: Int32Array = self._call("pwm", joint, a, caller="twin_pwm_match")
+            out: Int32Array = self._call("pwm", joint, a, caller=PWM)
             return out
         high = a >= cal.neutral_value
         end_value = np.where(high, cal.high_value, cal.low_value)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import errno
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -90,10 +91,10 @@ def _check_paths(path: Path, target: Path) -> None:
         raise OSError(errno.EEXIST, reason, str(target))
 
 
-def check_configuration(scenario: Scenario, math: KinematicsConfig | None) -> None:
-    """ScenarioError at the ``[board]`` line unless ``math`` is None or the configuration
-    the scenario names itself: a golden is only ever the trace of its own scenario."""
-    if math is None or math == scenario.config.math:
+def check_configuration(scenario: Scenario, math: KinematicsConfig) -> None:
+    """ScenarioError at the ``[board]`` line unless ``math`` is the configuration the
+    scenario names itself: a golden is only ever the trace of its own scenario."""
+    if math == scenario.config.math:
         return
     reason = (
         f"bless refuses the configuration {math.label()}: the scenario names "
@@ -102,20 +103,25 @@ def check_configuration(scenario: Scenario, math: KinematicsConfig | None) -> No
     raise ScenarioError(scenario.source, scenario.board_line, reason)
 
 
-def bless(scenario_path: Path | str, math: KinematicsConfig | None = None) -> BlessResult:
+def bless(
+    scenario_path: Path | str,
+    configure: Callable[[KinematicsConfig], KinematicsConfig] | None = None,
+) -> BlessResult:
     """Run the scenario and write its golden trace beside it if it is new or differs.
 
     The fresh trace is written in a temporary folder next to the golden and moved over it
     with ``os.replace``: the golden is either the old file or the complete new one.
-    ScenarioError (file:line) if the scenario cannot be loaded or run, or ``math`` is not
-    the fixed-point configuration it names (:func:`check_configuration`); OSError naming
-    the file for a scenario not named ``*.toml`` or a golden path holding something other
-    than a trace (nothing is written then)."""
+    ``configure`` gives the fixed-point configuration asked for from the scenario's own
+    (``--config``, ``--c``); it must be that same one (:func:`check_configuration`).
+    ScenarioError (file:line) if the scenario cannot be loaded or run or the configuration
+    is another; OSError naming the file for a scenario not named ``*.toml`` or a golden path
+    holding something other than a trace (nothing is written then)."""
     path = Path(scenario_path)
     target = golden_trace(path)
     _check_paths(path, target)
     scenario = load_scenario(path)
-    check_configuration(scenario, math)
+    if configure is not None:
+        check_configuration(scenario, configure(scenario.config.math))
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".bless-") as folder:
         fresh = Path(folder) / target.name
         run_scenario(scenario, fresh)

@@ -18,7 +18,17 @@ from al5d_fw.firmware.fixed_point import KinematicsConfig, Routines, cosine_of, 
 from al5d_fw.firmware.kinematic import REASONS, Unreachable, inverse_kinematics
 from al5d_fw.firmware.kinematic import forward_kinematics as port_forward
 from al5d_fw.firmware.pwm import joint_matches
-from al5d_fw.user_c.names import ATAN_CODES, NAMES, SINE_CODES, atan_name, sine_names
+from al5d_fw.user_c.names import (
+    ATAN_CODES,
+    FK,
+    IK,
+    NAMES,
+    PWM,
+    SINE_CODES,
+    SQRT,
+    atan_name,
+    sine_names,
+)
 
 Int6 = tuple[int, int, int, int, int, int]
 
@@ -39,8 +49,8 @@ class FirmwareCalls:
         self.marker = marker
         self.config = config
         self.routines = self._routines(port_routines(config))
-        self._ik = self._function("twin_kin_inverse", ctypes.c_int)
-        self._fk = self._function("twin_kin_forward", None)
+        self._ik = self._function(IK, ctypes.c_int)
+        self._fk = self._function(FK, None)
 
     def _function(self, name: str, restype: Any) -> Any:
         """The user's function ``name`` (None if not defined) with its result type set."""
@@ -76,10 +86,10 @@ class FirmwareCalls:
         if atan2 is not None:
             changes["atan2"] = _checked_atan2(atan2)
         float_p = ctypes.POINTER(ctypes.c_float)
-        sqrt = self._c("twin_sqrt_f32", [ctypes.c_float, float_p], ctypes.c_int32)
+        sqrt = self._c(SQRT, [ctypes.c_float, float_p], ctypes.c_int32)
         if sqrt is not None:
             changes["sqrt"] = _sqrt_of(sqrt)
-        pwm = self._c("twin_pwm_match", [cint, ctypes.c_int32], ctypes.c_int32)
+        pwm = self._c(PWM, [cint, ctypes.c_int32], ctypes.c_int32)
         if pwm is not None:
             changes["match_value"] = pwm
         return dataclasses.replace(port, **changes)
@@ -96,7 +106,7 @@ class FirmwareCalls:
         (0 and the joints, or 1 + the index of the failed check)."""
         if self._ik is not None:
             q = (ctypes.c_int32 * 6)()
-            status = self._marked("twin_kin_inverse", self._ik)(
+            status = self._marked(IK, self._ik)(
                 (ctypes.c_int32 * 6)(*pose),
                 ctypes.c_int32(prev_q0),
                 SINE_CODES[self.config.sine],
@@ -113,9 +123,7 @@ class FirmwareCalls:
         """Forward kinematics of one joint vector: the pose's six int32 values."""
         if self._fk is not None:
             pose = (ctypes.c_int32 * 6)()
-            self._marked("twin_kin_forward", self._fk)(
-                (ctypes.c_int32 * 6)(*q), SINE_CODES[self.config.sine], pose
-            )
+            self._marked(FK, self._fk)((ctypes.c_int32 * 6)(*q), SINE_CODES[self.config.sine], pose)
             return (pose[0], pose[1], pose[2], pose[3], pose[4], pose[5])
         return port_forward(JointAngles(*q), self.routines).to_wire()
 

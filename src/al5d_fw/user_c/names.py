@@ -22,6 +22,9 @@ NAMES = (
     "twin_kin_forward",
 )
 """The functions of crosscheck.h."""
+IK, FK = "twin_kin_inverse", "twin_kin_forward"
+"""The header's kinematics: each replaces the port's (and every routine the port's calls)."""
+SQRT, PWM = "twin_sqrt_f32", "twin_pwm_match"
 SINE_CODES = {"cmsis-cubic": 0, "cmsis-linear": 1}
 ATAN_CODES = {"lerp": 0, "nolerp": 1}
 """The profile arguments of twin_kin_inverse / twin_kin_forward (crosscheck.h)."""
@@ -36,3 +39,13 @@ def sine_names(config: KinematicsConfig) -> tuple[str, str]:
 def atan_name(config: KinematicsConfig) -> str:
     """The header's atan2Lookup of the configuration's atan profile."""
     return "twin_atan2_lookup" if config.atan == "lerp" else "twin_atan2_lookup_nolerp"
+
+
+def inverse_routines(config: KinematicsConfig) -> frozenset[str]:
+    """The header's routines an inverse kinematics of ``config`` may call."""
+    return frozenset({*sine_names(config), atan_name(config), SQRT, IK})
+
+
+def forward_routines(config: KinematicsConfig) -> frozenset[str]:
+    """The header's routines a forward kinematics of ``config`` may call."""
+    return frozenset({*sine_names(config), FK})

@@ -37,20 +37,23 @@ from al5d_fw.firmware.common import JointAngles, Pose
 from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, ConfigError, KinematicsConfig
 from al5d_fw.firmware.kinematic import REASONS, Kinematics, PortKinematics, Unreachable
 from al5d_fw.fixmath.c_int import wrap_int16
+from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.user_c.build import BuildError, Library, build
-from al5d_fw.user_c.names import NAMES, atan_name, sine_names
+from al5d_fw.user_c.names import (
+    FK,
+    IK,
+    NAMES,
+    PWM,
+    atan_name,
+    forward_routines,
+    inverse_routines,
+    sine_names,
+)
 from al5d_fw.user_c.shared import DATA_OFFSET, ArrayRef, Shared, request_size
 from al5d_fw.user_c.worker import Setup
 
-IK, FK = "twin_kin_inverse", "twin_kin_forward"
-"""The header's kinematics: each replaces the port's (and every routine the port's calls)."""
 STARTUP_TIMEOUT_S = 60.0
 """Seconds a child may take to start and load the libraries."""
-SOCKET_BUFFER = 8 << 20
-"""Send buffer asked for on both ends (the system caps it, e.g. at net.core.wmem_max): a
-batch of poses crosses in few turns of the two processes."""
-CYCLES_PER_MS = 100_000
-"""CPU cycles per millisecond, for the virtual time in messages."""
 
 
 def exit_text(code: int | None) -> str:
@@ -93,7 +96,7 @@ class UserCodeError(RuntimeError):
         if self.caller and self.caller != self.routine:
             text += f", called by the {self.caller}"
         if self.cycle is not None:
-            ms = f"{self.cycle / CYCLES_PER_MS:.5f}".rstrip("0").rstrip(".")
+            ms = f"{self.cycle * 1000 / CCLK_HZ:.5f}".rstrip("0").rstrip(".")
             text += f", at cycle {self.cycle} ({ms} ms)"
         return text
 
@@ -129,8 +132,6 @@ class ChildProcess:
         does not load, UserCodeError if the child dies or stalls while loading)."""
         self._shared = Shared.create()
         parent, child = socket.socketpair()
-        for end in (parent, child):
-            end.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
         command = [sys.executable, "-m", "al5d_fw.user_c.worker"]
         options: dict[str, Any] = {"stdin": subprocess.PIPE, "stdout": _stderr(), "env": _env()}
         if sys.platform == "win32":
@@ -278,9 +279,9 @@ def _close_child(child: ChildProcess) -> None:
 def check_used(config: KinematicsConfig, present: Collection[str]) -> None:
     """ConfigError if the C defines none of the routines the configuration calls, or a knob
     or table would have no effect because the C replaces every routine it changes."""
-    sin_name, cos_name = sine_names(config)
+    sin_name = sine_names(config)[0]
     atan = atan_name(config)
-    called = (sin_name, cos_name, atan, "twin_sqrt_f32", "twin_pwm_match", IK, FK)
+    called = sorted(inverse_routines(config) | forward_routines(config) | {PWM})
     files = " + ".join(c.name for c in config.c_sources)
     if not any(name in present for name in called):
         defined = ", ".join(sorted(set(present) - {"twin_init"})) or "none"
@@ -296,7 +297,7 @@ def check_used(config: KinematicsConfig, present: Collection[str]) -> None:
         f"angles={config.angles}": config.angles != default.angles and ik and fk,
         f"products={config.products}": config.products != default.products and ik and fk,
         f"atan-bits={config.atan_bits}": config.atan_bits != default.atan_bits and ik,
-        f"pwm={config.pwm}": config.pwm != default.pwm and "twin_pwm_match" in present,
+        f"pwm={config.pwm}": config.pwm != default.pwm and PWM in present,
     }
     for item, is_dead in dead.items():
         if is_dead:
@@ -391,12 +392,9 @@ class CKinematics:
         self.calls: Counter[str] = Counter()
         self.config = config = user.config
         self.port = PortKinematics(config)
-        sin_name, cos_name = sine_names(config)
-        atan = atan_name(config)
-        inverse = {sin_name, cos_name, atan, "twin_sqrt_f32", IK}
-        self._c_inverse = bool(user.present & inverse)
-        self._c_forward = bool(user.present & {sin_name, cos_name, FK})
-        self._c_matches = user.provides("twin_pwm_match")
+        self._c_inverse = bool(user.present & inverse_routines(config))
+        self._c_forward = bool(user.present & forward_routines(config))
+        self._c_matches = user.provides(PWM)
 
     def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
         """Inverse kinematics; the user's status codes (crosscheck.h) become the answer."""
