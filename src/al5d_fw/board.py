@@ -12,8 +12,12 @@ Example::
 
 - Input: :meth:`Board.send` puts host bytes on the UART3 RX line from a given cycle.
 - Running: :meth:`Board.run_until` (a cycle), :meth:`Board.run_for`,
-  :meth:`Board.run_until_true` (a condition, checked every ``step`` cycles),
-  :meth:`Board.run_until_idle`.
+  :meth:`Board.run_until_true` (a condition, checked on a grid of ``step`` cycles),
+  :meth:`Board.run_until_idle`. The waits jump from activity to activity
+  (:meth:`Board.next_activity`): a grid point where nothing happened is skipped, since a
+  condition on the board's state cannot have changed there.
+- Queries for the board's neighbours (serve, the scenario runner): :meth:`Board.next_activity`,
+  :meth:`Board.next_check`, :meth:`Board.host_backlog`, :meth:`Board.idle`.
 - Output: :attr:`Board.replies` (what the MCU sent, decoded with the wire profile),
   :attr:`Board.tx_bytes`, :meth:`Board.match_values`, :meth:`Board.pulse_widths_us`,
   :meth:`Board.outputs_enabled`, :meth:`Board.led`, :meth:`Board.joints`, :meth:`Board.pose`,
@@ -38,8 +42,9 @@ from typing import NoReturn, Self
 
 from al5d_fw.clock import Clock, Event
 from al5d_fw.firmware.common import JointAngles, Pose, SharedState
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG, Firmware, FirmwareConfig, Hardware
 from al5d_fw.firmware.kinematic import Kinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG, Firmware, FirmwareConfig, Hardware, main
+from al5d_fw.firmware.main import main
 from al5d_fw.firmware.serial_com import UART3_IRQHandler
 from al5d_fw.mcu import (
     CHANNELS,
@@ -52,15 +57,13 @@ from al5d_fw.mcu import (
     Uart3,
     UartEvent,
 )
+from al5d_fw.mcu.clocking import CYCLES_PER_MS as CYCLES_PER_MS
 from al5d_fw.mcu.systick import FREERTOS_CTRL
 from al5d_fw.mcu.uart import LSR_TEMT, host_cycle
 from al5d_fw.protocol import DEFAULT_PROFILE, Decoded, Message, PacketReceiver, WireProfile, frame
 from al5d_fw.rtos.kernel import Kernel
 from al5d_fw.rtos.trace import TraceSink
 from al5d_fw.user_c.runtime import UserCodeError, open_kinematics
-
-CYCLES_PER_MS = 100_000
-"""CPU cycles per millisecond (100 MHz); also one FreeRTOS tick."""
 
 
 def ms(milliseconds: int) -> int:
@@ -298,18 +301,57 @@ class Board:
     def run_until_true(
         self, condition: Callable[[], bool], timeout: int, step: int = CYCLES_PER_MS
     ) -> bool:
-        """Run in steps of ``step`` cycles until ``condition()`` holds (True) or ``timeout``
-        cycles have passed (False)."""
+        """Run until ``condition()`` holds (True) or ``timeout`` cycles have passed (False),
+        checking it now and every ``step`` cycles after; the grid points where nothing
+        happened (:meth:`next_check`) are skipped, so ``condition`` must depend on the
+        board's state, not on time itself (use ``timeout`` for that)."""
         deadline = self.clock.now + timeout
         while not condition():
             if self.clock.now >= deadline:
                 return False
-            self.run_until(min(deadline, self.clock.now + step))
+            self.run_until(min(deadline, self.next_check(step)))
         return True
 
     def run_until_idle(self, timeout: int, step: int = CYCLES_PER_MS) -> bool:
         """Run until :meth:`idle` (True) or ``timeout`` cycles have passed (False)."""
         return self.run_until_true(self.idle, timeout, step)
+
+    def next_activity(self) -> int | None:
+        """The cycle of the board's next activity: an event (a host byte, a UART or PWM
+        event, a task that wakes, a tick that does more than count) or the end of the
+        running task's computation; None when nothing will ever happen. Until then the
+        board's state changes only by the ticks counted and the counters read from the
+        clock (PWM TC, SysTick STCURR)."""
+        return self.kernel.next_activity()
+
+    def next_check(self, step: int) -> int:
+        """The first cycle of the grid ``now + k * step`` (k >= 1) where a condition checked
+        every ``step`` cycles can first see a change.
+
+        - A SysTick that does more than count: the grid point after it (its effects come
+          with its handler).
+        - Any other event: the grid point at or after it. Registers computed from the clock
+          (a PWM latch at a cycle start) show an event due at ``now`` before it has run.
+        - The end of the running computation: the grid point at or after it. A 1 ms-stepped
+          wait ends a run there, and a computation that ends exactly at a run's end
+          resumes before that cycle's events (clock.Clock.run): the same run ends here.
+        """
+        if step <= 0:
+            raise ValueError(f"step must be positive, not {step}")
+        now = self.clock.now
+        kernel = self.kernel
+        checks: list[int] = []
+        tick = kernel.next_active_tick()
+        if tick is not None:
+            checks.append(now + ((tick - now) // step + 1) * step)
+        for cycle in (kernel.next_event(), kernel.computation_end()):
+            if cycle is not None:
+                checks.append(now + -((now - cycle) // step) * step)
+        return max(now + step, min(checks, default=now + step))
+
+    def host_backlog(self) -> int:
+        """Host bytes on the RX line, not yet received by the UART."""
+        return self.uart.host_pending()
 
     def idle(self) -> bool:
         """Nothing left to do but the periodic tasks: no host byte on its way, xSerialReceive
@@ -318,15 +360,14 @@ class Board:
         fw = self.firmware
         tasks = fw.tasks
         assert tasks is not None
-        suspended = self.kernel.suspended_list
-        waiting = all(
-            tcb.generic_item.container is suspended for tcb in (tasks.SCOM, tasks.MAIN, tasks.AUTO)
-        )
+        kernel = self.kernel
         return (
-            waiting
+            kernel.waits_forever(tasks.SCOM)
+            and kernel.waits_forever(tasks.MAIN)
+            and kernel.waits_forever(tasks.AUTO)
             and self.uart.host_pending() == 0
             and self.uart.rx_level() == 0
-            and fw.xSerialReceive.messages_waiting == 0
+            and fw.xSerialReceive.messages_waiting_get() == 0
             and fw.g.pwm_actual == fw.g.pwm_target
             and self.pwm.read_ler() == 0
             and bool(self.uart.read_lsr() & LSR_TEMT)

@@ -12,12 +12,6 @@ from al5d_fw import __version__
 Handler = Callable[[argparse.Namespace], int]
 
 
-def _os_error_text(error: OSError) -> str:
-    """``<file>: <reason>`` for a handler's error line (the reason alone without a file)."""
-    where = f"{error.filename}: " if error.filename else ""
-    return f"{where}{error.strerror or error}"
-
-
 def _fixmath(args: argparse.Namespace) -> int:
     from al5d_fw.fixmath.selfcheck import print_report, run_checks
 
@@ -43,28 +37,15 @@ def _add_rtos_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     from pathlib import Path
 
     def rtos_replay(args: argparse.Namespace) -> int:
-        from al5d_fw.rtos.calls import KernelAssertError, ZeroTimeLoopError
-        from al5d_fw.rtos.replay import replay_file
-        from al5d_fw.rtos.scenario import ScenarioError
+        from al5d_fw.oracle.replay import replay_file
 
-        try:
-            return replay_file(
-                args.scenario,
-                out=args.out,
-                compare=args.compare,
-                with_diagnostics=not args.no_diagnostics,
-                fast_forward=not args.stepped,
-            )
-        except (ScenarioError, ZeroTimeLoopError) as error:
-            print(f"al5d-fw rtos-replay: {error}", file=sys.stderr)
-        except KernelAssertError as error:
-            print(f"al5d-fw rtos-replay: configASSERT: {error}", file=sys.stderr)
-        except BrokenPipeError:
-            raise  # main() ends a closed stdout quietly
-        except OSError as error:
-            message = f"cannot write {args.out or 'stdout'}: {error.strerror}"
-            print(f"al5d-fw rtos-replay: {message}", file=sys.stderr)
-        return 2
+        return replay_file(
+            args.scenario,
+            out=args.out,
+            compare=args.compare,
+            with_diagnostics=not args.no_diagnostics,
+            fast_forward=not args.stepped,
+        )
 
     p = sub.add_parser("rtos-replay", help="replay a FreeRTOS oracle scenario on the kernel model")
     p.add_argument("scenario", type=Path, help="scenario or recording (JSON)")
@@ -103,15 +84,7 @@ def _add_vcd(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             until_cycle=None if args.until_ms is None else ms(args.until_ms),
             progress=sys.stderr.isatty(),
         )
-        try:
-            summary = export_vcd(args.trace, args.out, options)
-        except ValueError as error:
-            print(f"al5d-fw vcd: {error}", file=sys.stderr)
-            return 2
-        except OSError as error:
-            where = f"{error.filename}: " if error.filename else ""
-            print(f"al5d-fw vcd: {where}{error.strerror or error}", file=sys.stderr)
-            return 2
+        summary = export_vcd(args.trace, args.out, options)
         signals = ", ".join(summary.signals)
         print(f"{args.out}: {summary.events} events, {summary.end_us} us; signals: {signals}")
         return 0
@@ -146,17 +119,9 @@ def _add_plot(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pathlib import Path
 
     def plot(args: argparse.Namespace) -> int:
-        from al5d_fw.analysis.plot import PlotUnavailableError, plot_trace
+        from al5d_fw.analysis.plot import plot_trace
 
-        try:
-            summary = plot_trace(args.trace, args.out)
-        except (ValueError, PlotUnavailableError) as error:
-            print(f"al5d-fw plot: {error}", file=sys.stderr)
-            return 2
-        except OSError as error:
-            where = f"{error.filename}: " if error.filename else ""
-            print(f"al5d-fw plot: {where}{error.strerror or error}", file=sys.stderr)
-            return 2
+        summary = plot_trace(args.trace, args.out)
         width, height = summary.size
         print(f"{args.out}: {width} x {height} px, {summary.path_points} path points")
         return 0
@@ -179,24 +144,15 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         import time
 
         from al5d_fw.mcu.clocking import CCLK_HZ
-        from al5d_fw.scenario import DEMO_SCENARIO, ScenarioError, load_scenario, run_scenario
+        from al5d_fw.scenario import DEMO_SCENARIO, load_scenario, run_scenario
         from al5d_fw.user_c.options import math_from_args
 
-        try:
-            scenario = load_scenario(DEMO_SCENARIO if args.scenario is None else args.scenario)
-            scenario = scenario.with_fixmath(args.fixmath_profile, args.atan_profile)
-            scenario = scenario.with_math(math_from_args(args, scenario.config.math))
-            started = time.perf_counter()
-            summary = run_scenario(
-                scenario, args.trace, verbose=args.verbose, progress=not args.quiet
-            )
-            wall = time.perf_counter() - started
-        except ScenarioError as error:
-            print(f"al5d-fw run: {error}", file=sys.stderr)
-            return 2
-        except OSError as error:
-            print(f"al5d-fw run: {_os_error_text(error)}", file=sys.stderr)
-            return 2
+        scenario = load_scenario(DEMO_SCENARIO if args.scenario is None else args.scenario)
+        scenario = scenario.with_fixmath(args.fixmath_profile, args.atan_profile)
+        scenario = scenario.with_math(math_from_args(args, scenario.config.math))
+        started = time.perf_counter()
+        summary = run_scenario(scenario, args.trace, verbose=args.verbose, progress=not args.quiet)
+        wall = time.perf_counter() - started
         if not args.quiet:
             print("\n".join(summary.lines()))
             speed = summary.end_cycle / CCLK_HZ / max(wall, 1e-9)
@@ -250,12 +206,11 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         for path in paths:
             try:
                 result = bless_one(path, configure if overrides else None)
-            except ValueError as error:  # ScenarioError, ConfigError, BuildError
-                print(f"al5d-fw bless: {_one_line(error)}", file=sys.stderr)
-                status = 2
-            except OSError as error:
-                print(f"al5d-fw bless: {_os_error_text(error)}", file=sys.stderr)
-                status = 2
+            except Exception as error:  # reported; the other scenarios are still blessed
+                failed = report_failure(error, args)
+                if failed is None:
+                    raise
+                status = max(status, failed)
             else:
                 print(f"{path}: {result.describe()}")
         return status
@@ -293,7 +248,7 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     def serve(args: argparse.Namespace) -> int:
         import dataclasses
 
-        from al5d_fw.firmware.main import DEFAULT_CONFIG
+        from al5d_fw.firmware.common_h import DEFAULT_CONFIG
         from al5d_fw.link.command import run_serve
         from al5d_fw.link.server import ServeOptions
         from al5d_fw.user_c.options import math_from_args
@@ -359,14 +314,9 @@ def _add_client(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         return value
 
     def client(args: argparse.Namespace) -> int:
-        from al5d_fw.host.client import ClientError
         from al5d_fw.host.commands import run_client
 
-        try:
-            return run_client(args.url, args.words, sys.stdout, timeout=args.timeout)
-        except (ClientError, ValueError) as error:
-            print(f"al5d-fw client: {error}", file=sys.stderr)
-            return 2
+        return run_client(args.url, args.words, sys.stdout, timeout=args.timeout)
 
     p = sub.add_parser(
         "client",
@@ -398,22 +348,12 @@ def _add_play(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         return int(text)
 
     def play(args: argparse.Namespace) -> int:
-        from al5d_fw.host.client import ClientError
         from al5d_fw.host.play import run_play
 
         if args.passes is not None and not args.cyclic:
             print("al5d-fw play: --passes needs --cyclic", file=sys.stderr)
             return 2
-        try:
-            return run_play(
-                args.url, args.program, args.cyclic, args.passes, args.speed, args.timeout
-            )
-        except (ClientError, ValueError) as error:
-            print(f"al5d-fw play: {error}", file=sys.stderr)
-        except OSError as error:
-            where = f"{error.filename}: " if error.filename else ""
-            print(f"al5d-fw play: {where}{error.strerror or error}", file=sys.stderr)
-        return 2
+        return run_play(args.url, args.program, args.cyclic, args.passes, args.speed, args.timeout)
 
     p = sub.add_parser(
         "play", help="upload a program file, start it and follow it to the end; see docs/client.md"
@@ -444,15 +384,7 @@ def _add_diff(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     def diff(args: argparse.Namespace) -> int:
         from al5d_fw.trace.diff import diff_traces
 
-        try:
-            result = diff_traces(args.a, args.b, args.mask, args.mask_field, args.context)
-        except ValueError as error:
-            print(f"al5d-fw diff: {error}", file=sys.stderr)
-            return 2
-        except OSError as error:
-            where = f"{error.filename}: " if error.filename else ""
-            print(f"al5d-fw diff: {where}{error.strerror or error}", file=sys.stderr)
-            return 2
+        result = diff_traces(args.a, args.b, args.mask, args.mask_field, args.context)
         print(result.report)
         return 0 if result.equal else 1
 
@@ -551,14 +483,91 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_ERROR = 2
+"""Exit status for bad input: arguments, files, scenarios, a port or a board that fails."""
+EXIT_FIRMWARE = 3
+"""Exit status when the emulated firmware itself stopped (a fault no input reaches)."""
 EXIT_USER_C = 4
 """Exit status when the user's C failed during a run (crashed, exited, endless loop)."""
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT)."""
+EXIT_BROKEN_PIPE = 141
+"""Exit status when the reader of stdout went away (128 + SIGPIPE)."""
+
+Failure = tuple[str, int]
+"""How a command reports an error: the format of its line on stderr (empty: none) and the
+exit status."""
+
+_STOPPED = "al5d-fw: the emulated firmware stopped: {error}"
+FAILURES: dict[str, Failure] = {
+    "builtins.KeyboardInterrupt": ("al5d-fw: interrupted", EXIT_INTERRUPTED),
+    "builtins.BrokenPipeError": ("", EXIT_BROKEN_PIPE),
+    "al5d_fw.rtos.calls.KernelAssertError": (_STOPPED, EXIT_FIRMWARE),
+    "al5d_fw.rtos.calls.ZeroTimeLoopError": (_STOPPED, EXIT_FIRMWARE),
+    "al5d_fw.rtos.calls.SchedulerNotRunningError": (_STOPPED, EXIT_FIRMWARE),
+    "al5d_fw.rtos.heap.HeapAssertError": (_STOPPED, EXIT_FIRMWARE),
+    "al5d_fw.user_c.runtime.UserCodeError": ("{command}: {error}", EXIT_USER_C),
+    "al5d_fw.errors.Al5dError": ("{command}: {error}", EXIT_ERROR),
+    "builtins.ValueError": ("{command}: {error}", EXIT_ERROR),
+    "builtins.OSError": ("{command}: {reason}", EXIT_ERROR),
+}
+"""What every command reports for an error, by class (``module.QualName``); an error takes
+the entry of the first class in its MRO that has one, and one not listed is a bug (its
+traceback shows). Names, not classes: this module imports none of those modules (each
+command imports only what it uses, for start-up time). The format's fields: ``command``
+(``al5d-fw NAME``), ``error`` (the message, its first line), ``reason`` (an OSError's
+``file: strerror``), ``strerror``, ``output`` (the command's OUT, else stdout)."""
+
+COMMAND_FAILURES: dict[str, dict[str, Failure]] = {
+    "rtos-replay": {  # the kernel's faults come from the scenario; OSErrors from writing
+        "al5d_fw.rtos.calls.KernelAssertError": ("{command}: configASSERT: {error}", EXIT_ERROR),
+        "al5d_fw.rtos.heap.HeapAssertError": ("{command}: configASSERT: {error}", EXIT_ERROR),
+        "al5d_fw.rtos.calls.ZeroTimeLoopError": ("{command}: {error}", EXIT_ERROR),
+        "builtins.OSError": ("{command}: cannot write {output}: {strerror}", EXIT_ERROR),
+    },
+}
+"""A command's own entries: for the same class they come before :data:`FAILURES`'."""
 
 
 def _one_line(error: BaseException) -> str:
     """An error's message on one line (a failed compilation's: its first error)."""
     text = getattr(error, "summary", None) or str(error)
     return text.splitlines()[0] if text else type(error).__name__
+
+
+def _fields(error: BaseException, args: argparse.Namespace) -> dict[str, object]:
+    """The fields of a :data:`FAILURES` format for ``error`` of the command ``args``."""
+    fields: dict[str, object] = {
+        "command": f"al5d-fw {args.command}",
+        "error": _one_line(error),
+        "output": getattr(args, "out", None) or "stdout",
+    }
+    if isinstance(error, OSError):
+        where = f"{error.filename}: " if error.filename else ""
+        fields["reason"] = f"{where}{error.strerror or error}"
+        fields["strerror"] = error.strerror
+    return fields
+
+
+def report_failure(error: BaseException, args: argparse.Namespace) -> int | None:
+    """Report ``error`` of the command ``args`` ran as :data:`FAILURES` says: its line on
+    stderr, and its exit status returned; None (nothing printed) for an error not listed."""
+    own = COMMAND_FAILURES.get(args.command, {})
+    for cls in type(error).__mro__:
+        name = f"{cls.__module__}.{cls.__qualname__}"
+        failure = own.get(name) or FAILURES.get(name)
+        if failure is not None:
+            break
+    else:
+        return None
+    text, status = failure
+    if isinstance(error, BrokenPipeError):
+        # The reader of stdout went away (``al5d-fw ... | head``): stop quietly, and keep
+        # the interpreter's final flush from failing again (Python docs, signal module).
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    if text:
+        print(text.format_map(_fields(error, args)), file=sys.stderr)
+    return status
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -571,29 +580,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if handler is None:
         parser.print_help(sys.stderr)
         return 2
-    from al5d_fw.firmware.fixed_point import ConfigError
-    from al5d_fw.rtos.calls import KernelAssertError, ZeroTimeLoopError
-    from al5d_fw.user_c.build import BuildError
-    from al5d_fw.user_c.runtime import UserCodeError
-
-    name = f"al5d-fw {args.command}"
     try:
         return handler(args)
-    except (KernelAssertError, ZeroTimeLoopError) as error:
-        # Only a fault of the emulated firmware itself (no input reaches these): say so.
-        print(f"al5d-fw: the emulated firmware stopped: {error}", file=sys.stderr)
-        return 3
-    except UserCodeError as error:
-        print(f"{name}: {error}", file=sys.stderr)
-        return EXIT_USER_C
-    except (BuildError, ConfigError) as error:
-        print(f"{name}: {_one_line(error)}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("al5d-fw: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # The reader of stdout went away (``al5d-fw ... | head``): stop quietly, and keep
-        # the interpreter's final flush from failing again (Python docs, signal module).
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+    except BaseException as error:
+        status = report_failure(error, args)
+        if status is None:
+            raise
+        return status

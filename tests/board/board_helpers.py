@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from al5d_fw.board import Board, BoardEvent, ms
-from al5d_fw.firmware.main import FirmwareConfig
+from al5d_fw.firmware.common_h import FirmwareConfig
 from al5d_fw.mcu import ByteReceived, ByteSent, MatchValuesTookEffect
 from al5d_fw.protocol import Command, Decoded, Message, MessageId
 

@@ -10,8 +10,8 @@ from board_helpers import FIG28, Recorder, exchange, powered_board, target_chang
 
 from al5d_fw.board import BoardReset, ms
 from al5d_fw.firmware.common import START_POSE, JointAngles, LedState, Mode, Pose
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG
 from al5d_fw.firmware.kinematic import REASON_TOO_FAR, inverse_kinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG
 from al5d_fw.firmware.pwm import joint_matches, speed_counts
 from al5d_fw.mcu import PinLevelChanged
 from al5d_fw.protocol import (

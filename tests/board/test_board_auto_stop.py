@@ -11,8 +11,8 @@ from board_helpers import FRAME_CYCLES, powered_board, target_changes
 
 from al5d_fw.board import Board, ms
 from al5d_fw.firmware.common import START_POSE, JointAngles, LedState, Mode, Pose
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG
 from al5d_fw.firmware.kinematic import inverse_kinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG
 from al5d_fw.firmware.pwm import joint_matches
 from al5d_fw.protocol import (
     Angles,

@@ -10,6 +10,7 @@ from board_helpers import FIG28, FRAME_CYCLES, Recorder, exchange, powered_board
 
 from al5d_fw.board import Board, ms
 from al5d_fw.firmware.common import CENTI, START_POSE, JointAngles, LedState
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG
 from al5d_fw.firmware.kinematic import (
     REASON_GRIP,
     REASON_JOINT,
@@ -17,7 +18,6 @@ from al5d_fw.firmware.kinematic import (
     forward_kinematics,
     inverse_kinematics,
 )
-from al5d_fw.firmware.main import DEFAULT_CONFIG
 from al5d_fw.firmware.pwm import joint_matches, ramp_steps, speed_counts
 from al5d_fw.mcu import OutputsEnabledChanged, PinLevelChanged
 from al5d_fw.protocol import (

@@ -8,8 +8,8 @@ from board_helpers import FIG28, FRAME_CYCLES, Recorder, exchange
 
 from al5d_fw.board import Board, ms
 from al5d_fw.firmware.common import START_POSE, JointAngles, LedState
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.kinematic import inverse_kinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.pwm import NEUTRAL_MATCHES, joint_matches
 from al5d_fw.protocol import (
     Angles,

@@ -15,6 +15,7 @@ from kin_strategies import any_poses, box_poses, reachable_poses
 from al5d_fw.analysis.kinematic_np import VectorKinematics
 from al5d_fw.board import Board, ms
 from al5d_fw.firmware.common import JOINT_RANGES_CD, JointAngles, Pose
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG as DEFAULT_FIRMWARE
 from al5d_fw.firmware.fixed_point import (
     DEFAULT_CONFIG,
     KinematicsConfig,
@@ -28,7 +29,6 @@ from al5d_fw.firmware.kinematic import (
     forward_kinematics,
     inverse_kinematics,
 )
-from al5d_fw.firmware.main import DEFAULT_CONFIG as DEFAULT_FIRMWARE
 from al5d_fw.fixmath.table_file import Table
 from al5d_fw.fixmath.tables import ATAN_LIST, SINE_CUBIC_LIST, SINE_LINEAR_LIST
 from al5d_fw.protocol import Command, Coordinate, MessageId

@@ -58,7 +58,7 @@ def _run_on_board() -> tuple[JointAngles, list[int], int]:
     board.send_message(PROGRAM)
     auto, targets, starts = board.firmware.tasks, board.state().pwm_target, []
     assert auto is not None
-    while len(starts) < 4 or auto.AUTO.generic_item.container is not board.kernel.suspended_list:
+    while len(starts) < 4 or not board.kernel.waits_forever(auto.AUTO):
         assert board.now < ms(10_000)
         board.run_for(STEP)
         if board.state().pwm_target != targets:

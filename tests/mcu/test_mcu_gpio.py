@@ -35,13 +35,13 @@ def test_led_changes_are_reported_once_each(
     port: GpioPort, clock: Clock, events: list[PinLevelChanged]
 ) -> None:
     port.write_fiodir(LED)
-    clock.advance(10)
+    clock.run(10)
     port.write_fioset(LED)
     port.write_fioset(LED)
-    clock.advance(20)
+    clock.run(20)
     port.write_fioclr(LED)
     port.write_fioclr(LED)
-    clock.advance(30)
+    clock.run(30)
     port.write_fiopin(LED)
     assert levels(events) == [(10, True), (20, False), (30, True)]
     assert events[0] == PinLevelChanged(10, 1, LED_PIN, True)
@@ -54,7 +54,7 @@ def test_an_input_pin_does_not_light_the_led_and_reads_pulled_up(
     assert events == []
     assert port.read_fiopin() & LED
     assert port.read_fioset() & LED
-    clock.advance(5)
+    clock.run(5)
     port.write_fiodir(LED)
     port.write_fiodir(0)
     assert levels(events) == [(5, True), (5, False)]
@@ -82,7 +82,7 @@ def test_mask_blocks_writes_and_reads(port: GpioPort, events: list[PinLevelChang
 def test_reset_darkens_the_led(port: GpioPort, clock: Clock, events: list[PinLevelChanged]) -> None:
     port.write_fiodir(LED)
     port.write_fioset(LED)
-    clock.advance(99)
+    clock.run(99)
     port.reset()
     assert levels(events) == [(0, True), (99, False)]
     assert (port.read_fiodir(), port.read_fiomask(), port.read_fioset()) == (0, 0, 0)

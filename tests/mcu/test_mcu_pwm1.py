@@ -7,7 +7,6 @@ from fractions import Fraction
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from mcu_helpers import run_until
 
 from al5d_fw.clock import Clock
 from al5d_fw.mcu import (
@@ -62,9 +61,9 @@ def events() -> list[PwmEvent]:
 @pytest.fixture
 def pwm(clock: Clock, events: list[PwmEvent]) -> Pwm1:
     model = Pwm1(clock)
-    clock.advance(START)
+    clock.run(START)
     configure(model)
-    run_until(clock, T0)
+    clock.run(T0)
     model.add_observer(events.append)
     return model
 
@@ -80,11 +79,11 @@ def test_cycle_is_mr0_counts_of_four_cpu_cycles(pwm: Pwm1) -> None:
 
 
 def test_tc_is_computed_from_the_clock_and_resets_to_1(pwm: Pwm1, clock: Clock) -> None:
-    clock.advance(T0 + 4 * 1234 + 3)
+    clock.run(T0 + 4 * 1234 + 3)
     assert pwm.read_tc() == 1234
-    clock.advance(T0 + PERIOD)
+    clock.run(T0 + PERIOD)
     assert pwm.read_tc() == SERVO_MR0
-    clock.advance(T0 + PERIOD + 4)
+    clock.run(T0 + PERIOD + 4)
     assert pwm.read_tc() == 1
 
 
@@ -93,7 +92,7 @@ def test_write_without_ler_never_takes_effect(
 ) -> None:
     pwm.write_mr(1, 40000)
     assert clock.peek() is None
-    run_until(clock, T0 + 20 * PERIOD)
+    clock.run(T0 + 20 * PERIOD + 1)
     assert pwm.match_value(1) == 36500
     assert pwm.read_mr(1) == 40000
     assert took_effect(events) == []
@@ -102,14 +101,14 @@ def test_write_without_ler_never_takes_effect(
 def test_value_takes_effect_at_the_cycle_start_after_ler(
     pwm: Pwm1, clock: Clock, events: list[PwmEvent]
 ) -> None:
-    clock.advance(T0 + PERIOD // 2)
+    clock.run(T0 + PERIOD // 2)
     pwm.write_mr(2, 45000)
     pwm.write_ler(1 << 2)
     start = T0 + PERIOD
     assert pwm.read_ler() == 1 << 2
-    run_until(clock, start - 1)
+    clock.run(start - 1)
     assert pwm.match_value(2) == 37000
-    run_until(clock, start)
+    clock.run(start + 1)
     assert pwm.match_value(2) == 45000
     assert pwm.read_ler() == 0
     assert took_effect(events) == [(start, {2: 45000})]
@@ -120,7 +119,7 @@ def test_value_takes_effect_at_the_cycle_start_after_ler(
 def test_ler_before_the_write_latches_the_last_value(pwm: Pwm1, clock: Clock) -> None:
     pwm.write_ler(1 << 3)
     pwm.write_mr(3, 41000)
-    run_until(clock, T0 + PERIOD)
+    clock.run(T0 + PERIOD + 1)
     assert pwm.match_value(3) == 41000
 
 
@@ -131,16 +130,16 @@ def test_two_writes_in_one_cycle_only_the_last_takes_effect(
     pwm.write_ler(1 << 1)
     pwm.write_mr(1, 30000)
     pwm.write_ler(1 << 1)
-    run_until(clock, T0 + 3 * PERIOD)
+    clock.run(T0 + 3 * PERIOD + 1)
     assert took_effect(events) == [(T0 + PERIOD, {1: 30000})]
 
 
 def test_ler_is_cleared_so_a_later_write_needs_it_again(pwm: Pwm1, clock: Clock) -> None:
     pwm.write_mr(4, 20000)
     pwm.write_ler(1 << 4)
-    run_until(clock, T0 + PERIOD + 10)
+    clock.run(T0 + PERIOD + 10 + 1)
     pwm.write_mr(4, 25000)
-    run_until(clock, T0 + 5 * PERIOD)
+    clock.run(T0 + 5 * PERIOD + 1)
     assert pwm.match_value(4) == 20000
 
 
@@ -150,7 +149,7 @@ def test_only_changed_channels_are_reported(
     for channel, value in zip(CHANNELS, NEUTRAL, strict=True):
         pwm.write_mr(channel, value + (100 if channel == 5 else 0))
     pwm.write_ler(0x7F)
-    run_until(clock, T0 + PERIOD)
+    clock.run(T0 + PERIOD + 1)
     assert took_effect(events) == [(T0 + PERIOD, {5: 37100})]
 
 
@@ -159,7 +158,9 @@ def test_a_pending_latch_costs_one_clock_event(pwm: Pwm1, clock: Clock) -> None:
     pwm.write_ler(0x02)
     pwm.write_mr(2, 20000)
     pwm.write_ler(0x06)
-    assert run_until(clock, T0 + 10 * PERIOD) == 1
+    handled = clock.handled
+    clock.run(T0 + 10 * PERIOD + 1)
+    assert clock.handled - handled == 1
 
 
 def test_pulse_width_in_us_is_match_over_25(pwm: Pwm1, clock: Clock) -> None:
@@ -167,7 +168,7 @@ def test_pulse_width_in_us_is_match_over_25(pwm: Pwm1, clock: Clock) -> None:
     assert pwm.pulse_width_counts(6) == 39500
     pwm.write_mr(1, 36501)
     pwm.write_ler(0x02)
-    run_until(clock, T0 + PERIOD)
+    clock.run(T0 + PERIOD + 1)
     assert pwm.pulse_width_us(1) == Fraction(36501, 25)
 
 
@@ -186,7 +187,7 @@ def test_zero_mr0_and_above_mr0(pwm: Pwm1, clock: Clock) -> None:
     pwm.write_mr(3, SERVO_MR0 + 1)
     pwm.write_mr(4, SERVO_MR0 - 1)
     pwm.write_ler(0x1E)
-    run_until(clock, T0 + PERIOD)
+    clock.run(T0 + PERIOD + 1)
     start = T0 + 3 * PERIOD
     samples = [start + k * 4 * 50_000 for k in range(10)] + [start + PERIOD - 1]
     assert not any(pwm.output_level(1, c) for c in samples), "0 %: never rises"
@@ -201,7 +202,7 @@ def test_mr0_change_takes_effect_at_a_cycle_start(pwm: Pwm1, clock: Clock) -> No
     pwm.write_ler(0x01)
     first = T0 + PERIOD
     assert pwm.next_cycle_start(first) == first + 1_600_000
-    run_until(clock, first)
+    clock.run(first + 1)
     assert pwm.period_cycles() == 1_600_000
     assert pwm.next_cycle_start() == first + 1_600_000
 
@@ -218,16 +219,16 @@ def test_mr0_written_in_pwm_mode_before_counting_waits_for_a_wrap(clock: Clock) 
 
 
 def test_counter_reset_stop_and_restart(pwm: Pwm1, clock: Clock, events: list[PwmEvent]) -> None:
-    clock.advance(T0 + 400)
+    clock.run(T0 + 400)
     pwm.write_tcr(TCR_PWM_ENABLE)
-    clock.advance(T0 + 4000)
+    clock.run(T0 + 4000)
     assert pwm.read_tc() == 100
     assert pwm.next_cycle_start() is None
     pwm.write_tcr(RUN)
-    clock.advance(T0 + 4000 + 40)
+    clock.run(T0 + 4000 + 40)
     assert pwm.read_tc() == 110
     pwm.write_tcr(TCR_COUNTER_RESET | RUN)
-    clock.advance(T0 + 10_000)
+    clock.run(T0 + 10_000)
     assert pwm.read_tc() == 0
     pwm.write_tcr(RUN)
     assert pwm.next_cycle_start() == T0 + 10_000 + PERIOD
@@ -252,7 +253,10 @@ def test_output_enables(pwm: Pwm1, events: list[PwmEvent]) -> None:
 
 def test_the_1000th_period_needs_no_clock_event(pwm: Pwm1, clock: Clock) -> None:
     start_1000 = T0 + 1000 * PERIOD
-    assert run_until(clock, start_1000 + 100) == 0
+    clock.run(T0 + 1)  # the configuration's latch at T0
+    handled = clock.handled
+    clock.run(start_1000 + 101)
+    assert clock.handled == handled
     assert pwm.next_cycle_start(start_1000 - 1) == start_1000
     assert pwm.read_tc() == 25
     assert pwm.output_level(6, start_1000 + 4 * 39500 - 1)
@@ -264,10 +268,10 @@ def test_a_late_clock_event_still_latches_at_its_cycle_start(
 ) -> None:
     pwm.write_mr(1, 20000)
     pwm.write_ler(0x02)
-    clock.advance(T0 + PERIOD + 500)
+    clock.run(T0 + PERIOD + 500)
     pwm.write_mr(1, 30000)
     assert pwm.match_value(1) == 20000
-    run_until(clock, T0 + 3 * PERIOD)
+    clock.run(T0 + 3 * PERIOD + 1)
     assert took_effect(events) == [(T0 + PERIOD, {1: 20000})]
 
 
@@ -283,9 +287,9 @@ def test_ler_written_at_start_up_stays_set_until_the_first_cycle_start(clock: Cl
     pwm = Pwm1(clock)
     configure(pwm)
     assert pwm.read_ler() == 0x7F
-    clock.advance(PERIOD // 2)
+    clock.run(PERIOD // 2)
     pwm.write_mr(1, 20000)
-    run_until(clock, PERIOD)
+    clock.run(PERIOD + 1)
     assert (pwm.match_value(1), pwm.read_ler()) == (20000, 0)
 
 
@@ -299,7 +303,7 @@ def test_unmodelled_settings_are_refused(pwm: Pwm1) -> None:
 
 
 def test_reset_returns_every_register_to_0(pwm: Pwm1, clock: Clock, events: list[PwmEvent]) -> None:
-    clock.advance(T0 + 40)
+    clock.run(T0 + 40)
     pwm.write_ler(0x02)
     pwm.reset()
     assert (pwm.read_tcr(), pwm.read_tc(), pwm.read_pcr(), pwm.read_ler(), pwm.read_mcr()) == (
@@ -373,7 +377,7 @@ def test_arithmetic_edges_match_a_stepped_counter(
     configure(pwm, mr0, tuple(values))
     pwm.write_pr(pr)
     for cycle in range(cycles):
-        run_until(clock, cycle)
+        clock.run(cycle)
         if cycle == change_at:
             pwm.write_mr(register, new)
             pwm.write_ler(1 << register)

@@ -19,7 +19,7 @@ def clock() -> Clock:
 @pytest.fixture
 def systick(clock: Clock) -> SysTick:
     timer = SysTick(clock)
-    clock.advance(ENABLE_AT)
+    clock.run(ENABLE_AT)
     timer.write_load(FREERTOS_LOAD)
     timer.write_ctrl(FREERTOS_CTRL)
     return timer
@@ -40,22 +40,22 @@ def test_freertos_setup_ticks_every_100000_cycles(systick: SysTick) -> None:
 def test_current_value_counts_down_from_the_clock(
     systick: SysTick, clock: Clock, offset: int, value: int
 ) -> None:
-    clock.advance(ENABLE_AT + offset)
+    clock.run(ENABLE_AT + offset)
     assert systick.read_val() == value
 
 
 def test_countflag_is_set_by_a_tick_and_cleared_by_the_read(systick: SysTick, clock: Clock) -> None:
-    clock.advance(ENABLE_AT + 99_999)
+    clock.run(ENABLE_AT + 99_999)
     assert not systick.read_ctrl() & CTRL_COUNTFLAG
-    clock.advance(ENABLE_AT + 100_000)
+    clock.run(ENABLE_AT + 100_000)
     assert systick.read_ctrl() == FREERTOS_CTRL | CTRL_COUNTFLAG
     assert systick.read_ctrl() == FREERTOS_CTRL
 
 
 def test_disable_freezes_and_enable_resumes(systick: SysTick, clock: Clock) -> None:
-    clock.advance(ENABLE_AT + 40_000)
+    clock.run(ENABLE_AT + 40_000)
     systick.write_ctrl(0x4)
-    clock.advance(ENABLE_AT + 90_000)
+    clock.run(ENABLE_AT + 90_000)
     assert systick.read_val() == 60_000
     assert systick.next_tick() is None
     systick.write_ctrl(FREERTOS_CTRL)
@@ -63,7 +63,7 @@ def test_disable_freezes_and_enable_resumes(systick: SysTick, clock: Clock) -> N
 
 
 def test_writing_val_clears_it(systick: SysTick, clock: Clock) -> None:
-    clock.advance(ENABLE_AT + 30_000)
+    clock.run(ENABLE_AT + 30_000)
     systick.write_val(123)
     assert systick.read_val() == 0
     assert systick.next_tick() == ENABLE_AT + 130_000

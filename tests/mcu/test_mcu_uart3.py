@@ -5,7 +5,6 @@ from __future__ import annotations
 from fractions import Fraction
 
 import pytest
-from mcu_helpers import run_until
 
 from al5d_fw.clock import Clock
 from al5d_fw.mcu import (
@@ -108,7 +107,7 @@ def test_divisor_search_refuses_a_rate_3_percent_off() -> None:
 
 def test_host_bytes_cannot_start_in_the_past() -> None:
     board = Board()
-    board.clock.advance(10)
+    board.clock.run(10)
     with pytest.raises(ValueError, match="past"):
         board.uart.host_send(b"x", 9)
 
@@ -135,7 +134,7 @@ def test_10000_host_bytes_arrive_exactly_without_drift() -> None:
     board = Board(drain=True)
     data = bytes(k & 0xFF for k in range(10_000))
     board.uart.host_send(data, 1_000)
-    run_until(board.clock, frame_end(1_000, 9_999))
+    board.clock.run(frame_end(1_000, 9_999) + 1)
     got = board.received()
     assert [e.byte for e in got] == list(data)
     assert [e.cycle for e in got] == [frame_end(1_000, k) for k in range(10_000)]
@@ -149,7 +148,7 @@ def test_host_bytes_follow_the_previous_ones_or_start_a_new_burst() -> None:
     board.uart.host_send(b"c", 200)
     later = frame_end(100, 2) + 50
     board.uart.host_send(b"d", later)
-    run_until(board.clock, later + 20_000)
+    board.clock.run(later + 20_000 + 1)
     assert [(e.cycle, e.byte) for e in board.received()] == [
         (frame_end(100, 0), 0x61),
         (frame_end(100, 1), 0x62),
@@ -161,7 +160,7 @@ def test_host_bytes_follow_the_previous_ones_or_start_a_new_burst() -> None:
 def test_the_17th_unread_byte_overruns_and_is_lost() -> None:
     board = Board()
     board.uart.host_send(bytes(range(1, 18)), 0)
-    run_until(board.clock, frame_end(0, 16))
+    board.clock.run(frame_end(0, 16) + 1)
     assert [e.overrun for e in board.received()] == [False] * 16 + [True]
     assert board.uart.rx_level() == 16
     lsr = board.uart.read_lsr()
@@ -174,34 +173,34 @@ def test_the_17th_unread_byte_overruns_and_is_lost() -> None:
 def test_without_fifo_the_second_byte_overruns() -> None:
     board = Board(fcr=0)
     board.uart.host_send(b"xy", 0)
-    run_until(board.clock, frame_end(0, 1))
+    board.clock.run(frame_end(0, 1) + 1)
     assert [e.overrun for e in board.received()] == [False, True]
 
 
 def test_the_irq_is_raised_once_per_received_byte() -> None:
     board = Board()
     board.uart.host_send(b"0123456789", 0)
-    run_until(board.clock, frame_end(0, 9))
+    board.clock.run(frame_end(0, 9) + 1)
     assert board.irqs == 10
     quiet = Board(ier=0)
     quiet.uart.host_send(b"0123", 0)
-    run_until(quiet.clock, frame_end(0, 3))
+    quiet.clock.run(frame_end(0, 3) + 1)
     assert quiet.irqs == 0
 
 
 def test_a_higher_trigger_level_waits_for_four_bytes() -> None:
     board = Board(fcr=FCR_FIFO_ENABLE | 0x40)
     board.uart.host_send(b"012345", 0)
-    run_until(board.clock, frame_end(0, 2))
+    board.clock.run(frame_end(0, 2) + 1)
     assert board.irqs == 0
-    run_until(board.clock, frame_end(0, 5))
+    board.clock.run(frame_end(0, 5) + 1)
     assert board.irqs == 3
 
 
 def test_overrun_raises_the_line_status_interrupt_and_iir_says_so() -> None:
     board = Board(ier=IER_RBR | IER_RLS)
     board.uart.host_send(bytes(17), 0)
-    run_until(board.clock, frame_end(0, 16))
+    board.clock.run(frame_end(0, 16) + 1)
     assert board.irqs == 17
     assert board.uart.irq_pending()
     assert board.uart.read_iir() == 0xC6
@@ -216,15 +215,15 @@ def test_overrun_raises_the_line_status_interrupt_and_iir_says_so() -> None:
 def test_tx_shifts_one_byte_per_frame_with_thre_and_temt() -> None:
     board = Board()
     uart, clock = board.uart, board.clock
-    clock.advance(500)
+    clock.run(500)
     for byte in b"abc":
         uart.write_thr(byte)
     assert uart.read_lsr() & (LSR_THRE | LSR_TEMT) == 0
-    run_until(clock, frame_end(500, 0))
+    clock.run(frame_end(500, 0) + 1)
     assert uart.read_lsr() & (LSR_THRE | LSR_TEMT) == 0
-    run_until(clock, frame_end(500, 1))
+    clock.run(frame_end(500, 1) + 1)
     assert uart.read_lsr() & (LSR_THRE | LSR_TEMT) == LSR_THRE
-    run_until(clock, frame_end(500, 2))
+    clock.run(frame_end(500, 2) + 1)
     assert uart.read_lsr() & (LSR_THRE | LSR_TEMT) == LSR_THRE | LSR_TEMT
     assert [(e.cycle, e.byte) for e in board.sent()] == [
         (frame_end(500, k), byte) for k, byte in enumerate(b"abc")
@@ -243,8 +242,8 @@ def test_tx_stream_keeps_order_and_does_not_drift() -> None:
             queued += 16
         event = clock.peek()
         assert event is not None
-        run_until(clock, event.cycle)
-    run_until(clock, frame_end(0, len(data)))
+        clock.run(event.cycle + 1)
+    clock.run(frame_end(0, len(data)) + 1)
     assert [e.byte for e in board.sent()] == list(data)
     assert [e.cycle for e in board.sent()] == [frame_end(0, k) for k in range(len(data))]
 
@@ -253,7 +252,7 @@ def test_a_full_tx_fifo_drops_the_next_write() -> None:
     board = Board()
     for byte in range(18):
         board.uart.write_thr(byte)
-    run_until(board.clock, frame_end(0, 20))
+    board.clock.run(frame_end(0, 20) + 1)
     assert [e.byte for e in board.sent()] == list(range(17)), "1 in the shift register + 16"
 
 
@@ -264,9 +263,9 @@ def test_thre_interrupt_when_the_tx_fifo_empties() -> None:
     assert board.irqs == 2, "the byte moved straight into the shift register"
     board.uart.write_thr(0x42)
     assert board.uart.read_iir() == 0xC1, "a THR write clears the THRE source"
-    run_until(board.clock, frame_end(0, 0) - 1)
+    board.clock.run(frame_end(0, 0) - 1 + 1)
     assert board.irqs == 2
-    run_until(board.clock, frame_end(0, 0))
+    board.clock.run(frame_end(0, 0) + 1)
     assert board.irqs == 3
     assert board.uart.read_iir() == 0xC2
     assert board.uart.read_iir() == 0xC1, "reading IIR clears a THRE source"
@@ -277,7 +276,7 @@ def test_dlab_routes_offset_0_to_dll() -> None:
     board.uart.write_lcr(LCR_8N1 | LCR_DLAB)
     board.uart.write_thr(25)
     board.uart.write_lcr(LCR_8N1)
-    run_until(board.clock, 100_000)
+    board.clock.run(100_000 + 1)
     assert board.sent() == []
     assert board.uart.divisors().latch == 25
 
@@ -286,10 +285,10 @@ def test_ter_txen_holds_transmission() -> None:
     board = Board()
     board.uart.write_ter(0)
     board.uart.write_thr(0x55)
-    run_until(board.clock, 100_000)
+    board.clock.run(100_000)
     assert board.sent() == []
     board.uart.write_ter(0x80)
-    run_until(board.clock, 100_000 + 20_000)
+    board.clock.run(100_000 + 20_000 + 1)
     assert board.sent() == [ByteSent(frame_end(100_000, 0), 0x55)]
 
 
@@ -297,6 +296,6 @@ def test_reset_drops_the_byte_being_shifted() -> None:
     board = Board()
     board.uart.write_thr(0x55)
     board.uart.reset()
-    run_until(board.clock, 100_000)
+    board.clock.run(100_000 + 1)
     assert board.sent() == []
     assert board.uart.read_lsr() == 0x60

@@ -11,10 +11,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from al5d_fw.oracle.compare import first_difference
+from al5d_fw.oracle.replay import replay
+from al5d_fw.oracle.scenario import Event, Spec
 from al5d_fw.rtos.config import FreeRTOSConfig
 from al5d_fw.rtos.kernel import Kernel
-from al5d_fw.rtos.replay import Event, first_difference, replay
-from al5d_fw.rtos.scenario import Spec
 from al5d_fw.rtos.trace import TraceEvent
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

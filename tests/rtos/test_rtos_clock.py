@@ -1,4 +1,5 @@
-"""The virtual clock: (cycle, rank, sequence) order, cancel, reschedule, late events."""
+"""The virtual clock: (cycle, rank, sequence) order, cancel, reschedule, the loop's one rule
+for events at the target cycle, and a read-only ``now``."""
 
 from __future__ import annotations
 
@@ -12,34 +13,60 @@ def test_events_run_in_cycle_rank_sequence_order() -> None:
     ran: list[str] = []
     for name, cycle, rank in [("c", 20, 1), ("a", 10, 2), ("b", 10, 1), ("d", 10, 1)]:
         clock.schedule(cycle, lambda n=name: ran.append(n), rank)
-    while clock.peek() is not None:
-        clock.pop().action()
+    clock.run(21)
     assert ran == ["b", "d", "a", "c"]
-    assert clock.now == 20
+    assert clock.now == 21
+    assert clock.handled == 4
 
 
-def test_cancel_reschedule_and_second_event() -> None:
+def test_events_at_the_target_cycle_stay_pending() -> None:
+    clock = Clock()
+    seen: list[int] = []
+    clock.schedule(10, lambda: seen.append(clock.now))
+    clock.run(10)
+    assert seen == [] and clock.now == 10
+    assert clock.next_cycle() == 10
+    clock.run(11)
+    assert seen == [10] and clock.now == 11
+    assert clock.next_cycle() is None
+
+
+def test_cancel_reschedule_and_next_except() -> None:
     clock = Clock()
     first = clock.schedule(5, lambda: None)
     second = clock.schedule(7, lambda: None)
-    assert clock.peek_second() is second
+    assert clock.next_except(first) is second
+    assert clock.next_except(second) is first
     Clock.cancel(first)
     assert clock.peek() is second
-    assert clock.peek_second() is None
+    assert clock.next_except(second) is None
     clock.reschedule(first, 6)
-    assert clock.pop() is first
-    assert clock.now == 6
+    assert clock.peek() is first
 
 
-def test_time_never_goes_back_and_overdue_events_run_late() -> None:
+def test_an_event_scheduled_now_runs_within_the_same_run() -> None:
     clock = Clock()
-    event = clock.schedule(10, lambda: None)
-    clock.advance(50)
-    assert clock.pop() is event
-    assert clock.now == 50
-    with pytest.raises(ValueError, match="cannot go back"):
-        clock.advance(49)
+    ran: list[int] = []
+    clock.schedule(3, lambda: clock.schedule(3, lambda: ran.append(clock.now)))
+    clock.run(4)
+    assert ran == [3]
+
+
+def test_time_never_goes_back_and_now_is_read_only() -> None:
+    clock = Clock()
+    clock.run(50)
+    with pytest.raises(ValueError, match="cannot run until"):
+        clock.run(49)
     with pytest.raises(ValueError, match="cannot schedule"):
         clock.schedule(49, lambda: None)
-    with pytest.raises(LookupError):
-        clock.pop()
+    with pytest.raises(AttributeError):
+        clock.now = 60  # type: ignore[misc]
+    assert clock.horizon == 50
+
+
+def test_peek_second_is_a_deprecated_alias() -> None:
+    clock = Clock()
+    clock.schedule(5, lambda: None)
+    second = clock.schedule(7, lambda: None)
+    with pytest.deprecated_call():
+        assert clock.peek_second() is second

@@ -8,9 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rtos_helpers import run
 
+from al5d_fw.oracle.replay import Replay
+from al5d_fw.oracle.scenario import Spec
 from al5d_fw.rtos.kernel import Kernel
-from al5d_fw.rtos.replay import Replay
-from al5d_fw.rtos.scenario import Spec
 
 OBJECTS = [
     {"kind": "queue", "name": "q", "length": 2, "item_size": 1},

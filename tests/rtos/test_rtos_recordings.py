@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 from rtos_helpers import RECORDINGS_DIR
 
-from al5d_fw.rtos.replay import describe_difference, first_difference, replay
-from al5d_fw.rtos.scenario import Spec
+from al5d_fw.oracle.compare import describe_difference, first_difference
+from al5d_fw.oracle.replay import replay
+from al5d_fw.oracle.scenario import Spec
 
 RECORDINGS = sorted(RECORDINGS_DIR.glob("*.json"))
 

@@ -512,21 +512,15 @@ class Program:
         wanted = sorted(probe)
         levels: dict[int, list[bool]] = {}
         for index, (_, what, number, value) in enumerate(self.ops):
-            run_until(self.clock, self.times[index])
+            self.clock.run(self.times[index])
             self.write(what, number, value)
             until = self.times[index + 1] if index + 1 < len(self.ops) else self.end + 1
             while wanted and wanted[0] < until:
                 cycle = wanted.pop(0)
                 if cycle >= self.times[index]:
                     levels[cycle] = [self.pwm.output_level(ch, cycle) for ch in range(1, 7)]
-        run_until(self.clock, self.end)
+        self.clock.run(self.end + 1)
         return levels
-
-
-def run_until(clock: Clock, cycle: int) -> None:
-    while (event := clock.peek()) is not None and event.cycle <= cycle:
-        clock.pop().action()
-    clock.advance(max(cycle, clock.now))
 
 
 def levels_of(edges: list[tuple[int, int, bool]]) -> Callable[[int], list[bool]]:

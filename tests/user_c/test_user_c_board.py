@@ -23,9 +23,9 @@ from user_c_helpers import (
 from al5d_fw.analysis.kinematic_np import VectorKinematics
 from al5d_fw.board import Board, ms
 from al5d_fw.firmware.common import START_POSE, JointAngles
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG
 from al5d_fw.firmware.fixed_point import overlay_config, parse_config, with_c
 from al5d_fw.firmware.kinematic import PortKinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG
 from al5d_fw.fixmath.tables import ATAN_LIST
 from al5d_fw.protocol import Command, MessageId
 from al5d_fw.scenario import load_scenario, run_scenario

@@ -14,8 +14,8 @@ from user_c_helpers import TWIN_SOURCES
 
 from al5d_fw.board import Board, ms
 from al5d_fw.cli import main
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG
 from al5d_fw.firmware.fixed_point import with_c
-from al5d_fw.firmware.main import DEFAULT_CONFIG
 from al5d_fw.host.client import Client
 from al5d_fw.link import ServeOptions, Server
 from al5d_fw.link.server import ServeError

@@ -50,6 +50,7 @@ import numpy.typing as npt
 
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
 from al5d_fw.analysis.sweep import CHUNK, Axis, Grid, parse_grid
+from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.common import JOINT_RANGES_CD
 from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, KinematicsConfig, parse_profile
 from al5d_fw.fixmath import (
@@ -64,8 +65,9 @@ from al5d_fw.fixmath import (
 )
 from al5d_fw.fixmath.atan2 import SAFE_LIMIT
 from al5d_fw.user_c.build import Library, compile_sources
+from al5d_fw.user_c.child import STARTUP_TIMEOUT_S, ChildProcess
 from al5d_fw.user_c.names import ATAN_CODES, SINE_CODES
-from al5d_fw.user_c.runtime import STARTUP_TIMEOUT_S, ChildProcess, UserCodeError
+from al5d_fw.user_c.runtime import UserCodeError
 
 DEFAULT_TIMEOUT_S = 60.0
 """Seconds the user's C code of one check may run in total (``--timeout``); the default
@@ -94,7 +96,7 @@ I16 = npt.NDArray[np.int16]
 I32 = npt.NDArray[np.int32]
 
 
-class CheckFailedError(RuntimeError):
+class CheckFailedError(Al5dError, RuntimeError):
     """The user's code crashed or ran out of time; the message says which (``crashed
     (SIGSEGV)``, ``timed out after 60 s``)."""
 
@@ -171,7 +173,7 @@ class Report:
 
 class Worker:
     """The child process that loads the user's library and runs the C loops
-    (:class:`~al5d_fw.user_c.runtime.ChildProcess`); after a crash or a timeout the next
+    (:class:`~al5d_fw.user_c.child.ChildProcess`); after a crash or a timeout the next
     :meth:`begin` starts a new one. A context manager: leaving it ends the child.
 
     Each check calls :meth:`begin` (a fresh budget of ``timeout`` seconds), then the loops

@@ -75,6 +75,7 @@ from al5d_fw.fixmath.atan2 import SAFE_LIMIT
 from al5d_fw.fixmath.blocks import BLOCK
 from al5d_fw.fixmath.c_int import c_div
 from al5d_fw.fixmath.sine import QUARTER_TURN, TURN_MASK
+from al5d_fw.user_c.child import UserCode
 from al5d_fw.user_c.names import (
     ATAN_CODES,
     FK,
@@ -85,7 +86,7 @@ from al5d_fw.user_c.names import (
     atan_name,
     sine_names,
 )
-from al5d_fw.user_c.runtime import UserCode, UserCodeError
+from al5d_fw.user_c.runtime import UserCodeError
 
 Int8Array = npt.NDArray[np.int8]
 Int32Array = npt.NDArray[np.int32]

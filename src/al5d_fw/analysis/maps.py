@@ -36,6 +36,7 @@ from al5d_fw.analysis.classes import (
 )
 from al5d_fw.analysis.kinematic_np import R_Q0, REASON_TEXT
 from al5d_fw.analysis.sweep import Grid
+from al5d_fw.errors import Al5dError
 
 MAPPED = (("q0", 0, "deg"), ("q1", 1, "deg"), ("q2", 2, "deg"), ("q3", 3, "deg"))
 END_EFFECTOR = ("end_effector", 8, "mm")
@@ -51,7 +52,7 @@ about 170 MB of accumulators, more cells than an 800 x 600 pixel image shows."""
 MATPLOTLIB_MISSING = "--maps needs matplotlib: pip install 'al5d-fw[plot]'"
 
 
-class MapsUnavailableError(ValueError):
+class MapsUnavailableError(Al5dError, ValueError):
     """matplotlib is not installed: the maps cannot be drawn."""
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from al5d_fw.analysis.reference import Vector6, forward
+from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.common import CENTI
 from al5d_fw.firmware.pwm import CALIBRATION, COUNTS_PER_US
 from al5d_fw.mcu.clocking import CCLK_HZ
@@ -35,11 +36,11 @@ FIGURE_INCHES = (10.0, 8.0)
 FIGURE_DPI = 100
 
 
-class PlotError(ValueError):
+class PlotError(Al5dError, ValueError):
     """A trace with nothing to plot."""
 
 
-class PlotUnavailableError(RuntimeError):
+class PlotUnavailableError(Al5dError, RuntimeError):
     """matplotlib is not installed."""
 
 

@@ -26,6 +26,7 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from al5d_fw.analysis.reference import JOINT_RANGES_DEG, forward_np
+from al5d_fw.errors import Al5dError
 
 Int32Array = npt.NDArray[np.int32]
 
@@ -39,7 +40,7 @@ MAX_GRID_POSES = 10**12
 poses per second a larger sweep would run for days."""
 
 
-class GridError(ValueError):
+class GridError(Al5dError, ValueError):
     """A grid spec that cannot be used; the message says which item and why."""
 
 

@@ -23,8 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from al5d_fw.fixmath import AtanProfile, SineProfile, atan2_lookup, sin_q15
-from al5d_fw.fixmath.atan2 import atan_table_step
-from al5d_fw.fixmath.sine import sin_q15_on_table
+from al5d_fw.fixmath.atan2_np import atan_table_step
+from al5d_fw.fixmath.sine_np import sin_q15_on_table
 from al5d_fw.fixmath.table_file import Table
 
 Int32Array = npt.NDArray[np.int32]

@@ -1,2 +1,3 @@
-"""The ported firmware, one module per C file: main.c (start-up, configuration), SerialCOM.c,
-RobotControl.c, pwm.c, LED.c, kinematic.c and Common.c. See docs/firmware.md."""
+"""The ported firmware, modules named after the C files: main.c (start-up), Common.h (configuration,
+hardware, one boot), SerialCOM.c, RobotControl.c, pwm.c (pure part and driver part), LED.c,
+kinematic.c and Common.c. See docs/firmware.md."""

@@ -46,8 +46,7 @@ from functools import cache
 from pathlib import Path
 from typing import Literal, cast
 
-import numpy as np
-
+from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.common import (
     bam_to_cd,
     bam_to_cd_truncated,
@@ -64,8 +63,9 @@ from al5d_fw.fixmath import (
     SineProfile,
     atan2_lookup_kernel,
     sin_q15_kernel,
-    sqrt_f32,
+    sqrt_f32_kernel,
 )
+from al5d_fw.fixmath.c_float import f32
 from al5d_fw.fixmath.sine import QUARTER_TURN, TURN_MASK
 from al5d_fw.fixmath.table_file import Table, TableKind, load_table
 
@@ -116,7 +116,7 @@ C_SEPARATOR = "+"
 """Separates the files of ``c=A.c+B.c``."""
 
 
-class ConfigError(ValueError):
+class ConfigError(Al5dError, ValueError):
     """A configuration that cannot be used (unknown key, bad value, unreadable file)."""
 
 
@@ -382,23 +382,25 @@ class Routines:
     - ``sin``, ``cos``: Q15 of a binary angle reduced to one turn (0..0x7FFF); the port's
       cosine is ``sin((u + 0x2000) & 0x7FFF)`` (eq. 21).
     - ``atan2``: atan2Lookup(x, y), binary angle 0..0x7FFF.
-    - ``sqrt``: arm_sqrt_f32 of a float32: (status, float32 root).
+    - ``sqrt``: arm_sqrt_f32 of a float32: (status, float32 root), float32 values in Python
+      floats (al5d_fw.fixmath.c_float).
     - ``deg_to_bam``, ``cd_to_bam``, ``bam_to_cd``: the angle conversions (knob ``angles``).
     - ``rounding``: 1 when the Q15 products are rounded (``+ 2^(k-1)`` before ``>> k``),
       0 for ``products=floor``.
-    - ``atan_scale``: 2^atan_bits as float32, the scale of gamma's and delta's fractions.
+    - ``atan_scale``: 2^atan_bits (a float32 value), the scale of gamma's and delta's
+      fractions.
     - ``match_value``: PWM match counts of (joint, value) (knob ``pwm``).
     """
 
     sin: Callable[[int], int]
     cos: Callable[[int], int]
     atan2: Callable[[int, int], int]
-    sqrt: Callable[[np.float32], tuple[int, np.float32]]
+    sqrt: Callable[[float], tuple[int, float]]
     deg_to_bam: Callable[[int], int]
     cd_to_bam: Callable[[int], int]
     bam_to_cd: Callable[[int], int]
     rounding: int
-    atan_scale: np.float32
+    atan_scale: float
     match_value: Callable[[int, int], int]
 
 
@@ -429,12 +431,12 @@ def port_routines(config: KinematicsConfig = DEFAULT_CONFIG) -> Routines:
         sin=sin,
         cos=cosine_of(sin),
         atan2=atan2_lookup_kernel(config.atan, atan_values),
-        sqrt=sqrt_f32,
+        sqrt=sqrt_f32_kernel,
         deg_to_bam=deg_to_bam_fn,
         cd_to_bam=cd_to_bam_fn,
         bam_to_cd=bam_to_cd_fn,
         rounding=1 if config.products == "round" else 0,
-        atan_scale=np.float32(1 << config.atan_bits),
+        atan_scale=f32(1 << config.atan_bits),
         match_value=match_value if config.pwm == "truncate" else match_value_nearest,
     )
 

@@ -2,9 +2,10 @@
 
 Every step is the C the firmware would run on a Cortex-M3 without FPU: int32 integer
 arithmetic (``>>`` is GCC's arithmetic shift, division truncates), the Q15 sine and cosine
-and atan2Lookup of :mod:`al5d_fw.fixmath`, and IEEE float32 (numpy.float32, rounded at every
-operation) only for the square roots and the two divisions of the triangle (cos gamma and
-sin delta). The formats of every intermediate are in docs/fixed-point.md ("Kinematics").
+and atan2Lookup of :mod:`al5d_fw.fixmath`, and IEEE float32 (float32 values in Python floats,
+every operation rounded by :func:`~al5d_fw.fixmath.c_float.f32`) only for the square roots
+and the two divisions of the triangle (cos gamma and sin delta). The formats of every
+intermediate are in docs/fixed-point.md ("Kinematics").
 
 Lengths inside the inverse kinematics are int32 Q6 mm (1/64 mm), squares Q12 mm^2; products
 of Q15 values are shifted back (rounding) before they could leave int32. Angles are binary
@@ -18,8 +19,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
-
-import numpy as np
 
 from al5d_fw.firmware.common import (
     CENTI,
@@ -43,6 +42,7 @@ from al5d_fw.firmware.fixed_point import (
     port_routines,
 )
 from al5d_fw.firmware.pwm import joint_matches
+from al5d_fw.fixmath.c_float import f32
 from al5d_fw.fixmath.c_int import f32_to_int32
 from al5d_fw.fixmath.sine import TURN_MASK
 
@@ -56,13 +56,13 @@ ARM_Q6 = (L2 + L3) * 64
 the Q12 square sum stays in int32 (at most 3 * 21184^2 = 1.35e9)."""
 TRIANGLE_SUM_Q12 = (L2 * L2 + L3 * L3) * 4096
 """(l2^2 + l3^2) in Q12 mm^2, the numerator constant of the law of cosines."""
-TRIANGLE_DEN_F32 = np.float32(2 * L2 * L3 * 4096)
+TRIANGLE_DEN_F32 = f32(2 * L2 * L3 * 4096)
 """2 l2 l3 in Q12 mm^2 as float32 (exact: 13485 * 2**14)."""
-L3_Q6_F32 = np.float32(L3 * 64)
+L3_Q6_F32 = f32(L3 * 64)
 """l3 in Q6 mm as float32, for sin(delta) = l3 sin(gamma) / l."""
-F32_ONE = np.float32(1.0)
-F32_MINUS_ONE = np.float32(-1.0)
-F32_SIXTEEN = np.float32(16.0)
+F32_ONE = 1.0
+F32_MINUS_ONE = -1.0
+F32_SIXTEEN = 16.0
 """Q6 -> Q10 for the atan2Lookup arguments of the elevation (exact: a power of 2; the
 largest, sqrt(2) 331 mm, is 479 349 < 2**19)."""
 
@@ -99,12 +99,10 @@ def signed_bam(bam: int) -> int:
     return bam - ((bam & HALF_TURN) << 1)
 
 
-def _atan2_f32(
-    cos_f: np.float32, sin_f: np.float32, atan2: Callable[[int, int], int], scale: np.float32
-) -> int:
+def _atan2_f32(cos_f: float, sin_f: float, atan2: Callable[[int, int], int], scale: float) -> int:
     """Binary angle of a float32 (cos, sin) pair, both scaled (Q18 in the firmware) and
     truncated."""
-    return atan2(f32_to_int32(cos_f * scale), f32_to_int32(sin_f * scale))
+    return atan2(f32_to_int32(f32(cos_f * scale)), f32_to_int32(f32(sin_f * scale)))
 
 
 _RANGE_CHECKS = tuple(
@@ -150,10 +148,10 @@ def inverse_kinematics(
         return Unreachable(REASON_TOO_FAR)  # and the squares below stay in int32
     rho_sq = x13 * x13 + y13 * y13  # Q12 mm^2
     l_sq = rho_sq + z13 * z13
-    status, l_f = sqrt(np.float32(l_sq))  # eq. 12, l in Q6 mm
+    status, l_f = sqrt(f32(l_sq))  # eq. 12, l in Q6 mm
     if status != 0:
         return Unreachable(REASON_AT_SHOULDER)
-    cos_gamma = np.float32(TRIANGLE_SUM_Q12 - l_sq) / TRIANGLE_DEN_F32  # eq. 13
+    cos_gamma = f32(f32(TRIANGLE_SUM_Q12 - l_sq) / TRIANGLE_DEN_F32)  # eq. 13
     if cos_gamma < F32_MINUS_ONE:
         return Unreachable(REASON_TOO_FAR)
     if cos_gamma > F32_ONE:
@@ -161,11 +159,12 @@ def inverse_kinematics(
     # A zero argument of the square roots below is the exact limit (gamma = 0 or pi,
     # delta = pi/2, wrist above the shoulder): arm_sqrt_f32's 0.0 output is then right.
     scale = r.atan_scale
-    sin_gamma = sqrt(F32_ONE - cos_gamma * cos_gamma)[1]
+    sin_gamma = sqrt(f32(F32_ONE - f32(cos_gamma * cos_gamma)))[1]
     gamma = _atan2_f32(cos_gamma, sin_gamma, atan, scale)  # eq. 14, 0..pi
-    sin_delta = L3_Q6_F32 * sin_gamma / l_f  # eq. 16
-    delta = _atan2_f32(sqrt(F32_ONE - sin_delta * sin_delta)[1], sin_delta, atan, scale)
-    rho_q10 = f32_to_int32(sqrt(np.float32(rho_sq))[1] * F32_SIXTEEN)
+    sin_delta = f32(f32(L3_Q6_F32 * sin_gamma) / l_f)  # eq. 16
+    cos_delta = sqrt(f32(F32_ONE - f32(sin_delta * sin_delta)))[1]
+    delta = _atan2_f32(cos_delta, sin_delta, atan, scale)
+    rho_q10 = f32_to_int32(f32(sqrt(f32(rho_sq))[1] * F32_SIXTEEN))
     elevation = signed_bam(atan(rho_q10, z13 * 16))
     bam_to_cd = r.bam_to_cd
     q0 = previous_q0 if on_z_axis else bam_to_cd(q0_bam)

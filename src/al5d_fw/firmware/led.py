@@ -7,15 +7,11 @@ DECISION). A state change therefore shows on the pin at the task's next wake-up.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from al5d_fw.firmware.common import LedState
+from al5d_fw.firmware.common_h import Firmware
 from al5d_fw.mcu import LED_PIN
 from al5d_fw.rtos.calls import TaskBody
 from al5d_fw.rtos.config import PORT_MAX_DELAY
-
-if TYPE_CHECKING:
-    from al5d_fw.firmware.main import Firmware
 
 LED_BIT = 1 << LED_PIN
 """The LED's bit in the FIO1 registers."""

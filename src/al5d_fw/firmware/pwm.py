@@ -1,9 +1,12 @@
-"""pwm.c: servo calibration, angle -> match value, the speed ramp, PWM1 and its timer.
+"""pwm.c, its pure part: servo calibration, angle -> match value and the speed ramp.
 
-The pure part (calibration, :func:`match_value`, :func:`ramp_steps`, :func:`ramp_advance`)
-comes first; the RTOS part drives PWM1 through :mod:`al5d_fw.mcu`: :func:`PWM_Init`,
-:func:`PWMOn` / :func:`PWMOff` (the PCR output enables) and
-:func:`vSpeedControlTimerCallback`, SpeedControlTimer's callback in "Tmr Svc".
+The calibration (:data:`CALIBRATION`, :func:`match_value`, :func:`joint_matches`) is what
+kinematic.c and the build (al5d_fw.firmware.fixed_point) link with; the ramp arithmetic
+(:func:`speed_counts`, :func:`ramp_steps`, :func:`ramp_advance`) is what the speed control
+computes. The part of pwm.c that drives PWM1 and runs SpeedControlTimer's callback needs the
+firmware's globals (Common.h) and so lives above it, in
+:mod:`al5d_fw.firmware.pwm_driver`; this module imports nothing of the firmware but
+Common.c.
 
 Match values are PWM1 match register counts at 25 MHz (25 counts per microsecond; the cycle
 is MR0 = 500 000 counts, 20 ms). Joint angles are centidegrees (q0..q4) and the gripper
@@ -20,17 +23,10 @@ product fits int32 for any int16 input, and the result is within 1 count of the 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
-from al5d_fw.firmware.common import JointAngles, LedState, SpeedMode
+from al5d_fw.firmware.common import JointAngles
 from al5d_fw.fixmath.c_int import c_div
-from al5d_fw.mcu import CHANNELS
-from al5d_fw.mcu.pwm import MCR_MR0_RESET, TCR_COUNTER_ENABLE, TCR_COUNTER_RESET, TCR_PWM_ENABLE
-from al5d_fw.rtos.calls import TaskBody
-from al5d_fw.rtos.timers import Timer
-
-if TYPE_CHECKING:
-    from al5d_fw.firmware.main import Firmware
 
 MR0_CYCLE = 500_000
 """PWM1 MR0: 25 000 000 counts/s / 50 Hz (eq. 22)."""
@@ -138,69 +134,33 @@ def ramp_advance(actual: int, target: int, step: int) -> int:
 
 NEUTRAL_MATCHES = tuple(cal.neutral_match for cal in CALIBRATION)
 """Table 5's neutral match values of MR1..MR6: what PWM_Init writes (the start position)."""
-PCR_OUTPUTS = 0x3F << 9
-"""PWM1PCR PWMENA1..6: all six servo outputs enabled."""
-LER_CHANNELS = 0x7E
-"""PWM1LER bits 1..6: latch MR1..MR6 at the next cycle start."""
 
 
-def PWM_SetMatch(fw: Firmware, matches: tuple[int, ...]) -> None:  # noqa: N802
-    """Write MR1..MR6 (PWM counts) and their latch enables; they take effect at the next
-    PWM cycle start."""
-    pwm = fw.hw.pwm
-    for channel, value in zip(CHANNELS, matches, strict=True):
-        pwm.write_mr(channel, value)
-    pwm.write_ler(LER_CHANNELS)
+_MOVED_TO_DRIVER = frozenset(
+    {
+        "LER_CHANNELS",
+        "PCR_OUTPUTS",
+        "PWMOff",
+        "PWMOn",
+        "PWM_Init",
+        "PWM_SetMatch",
+        "vSpeedControlTimerCallback",
+    }
+)
+"""Names that lived here up to 0.1.0; al5d_fw.firmware.pwm_driver now (aliased one release)."""
 
 
-def PWM_Init(fw: Firmware) -> None:  # noqa: N802
-    """PWM1 at 50 Hz in PWM mode (PR 0: 25 MHz counts, MR0 = 500 000 resets the counter),
-    MR1..MR6 at the actual match values, outputs disabled (servos off until PWMON)."""
-    pwm = fw.hw.pwm
-    pwm.write_tcr(TCR_COUNTER_RESET)
-    pwm.write_pr(0)
-    pwm.write_mr(0, MR0_CYCLE)
-    pwm.write_mcr(MCR_MR0_RESET)
-    for channel, value in zip(CHANNELS, fw.g.pwm_actual, strict=True):
-        pwm.write_mr(channel, value)
-    pwm.write_ler(LER_CHANNELS | 1)
-    pwm.write_pcr(0)
-    pwm.write_tcr(TCR_COUNTER_ENABLE | TCR_PWM_ENABLE)
+def __getattr__(name: str) -> object:
+    """The deprecated aliases of :data:`_MOVED_TO_DRIVER` (DeprecationWarning)."""
+    if name not in _MOVED_TO_DRIVER:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import warnings
 
+    from al5d_fw.firmware import pwm_driver
 
-def PWMOn(fw: Firmware) -> None:  # noqa: N802
-    """Enable the six servo outputs (the caller holds the mutex)."""
-    fw.hw.pwm.write_pcr(PCR_OUTPUTS)
-    fw.g.pwm_on = True
-
-
-def PWMOff(fw: Firmware) -> None:  # noqa: N802
-    """Disable the six servo outputs: the pins stay low, the servos go limp (mutex held)."""
-    fw.hw.pwm.write_pcr(0)
-    fw.g.pwm_on = False
-
-
-def vSpeedControlTimerCallback(fw: Firmware, timer: Timer) -> TaskBody:  # noqa: N802
-    """SpeedControlTimer, every 20 ms in "Tmr Svc" (Fig. 25, eq. 23).
-
-    Takes the mutex with block time 0 and skips this period if another task holds it
-    (REFERENCE.md 2 DECISION). On FIRSTMULTI / FIRSTSINGLE it computes the steps; until the
-    arm has arrived it moves every actual match value one step toward its target and writes
-    the match registers. A pending PWMOFF (armed with the start position's targets)
-    switches the outputs off once the arm has arrived.
-    """
-    if not (yield fw.xMutex.take(0)):
-        return
-    g = fw.g
-    if g.speed_mode is not SpeedMode.RUN:
-        multi = g.speed_mode is SpeedMode.FIRSTMULTI
-        g.pwm_step = ramp_steps(g.pwm_target, g.pwm_actual, speed_counts(g.speed), multi)
-        g.speed_mode = SpeedMode.RUN
-    if g.pwm_actual != g.pwm_target:
-        g.pwm_actual = tuple(map(ramp_advance, g.pwm_actual, g.pwm_target, g.pwm_step))
-        PWM_SetMatch(fw, g.pwm_actual)
-    if g.pwm_off_pending and g.pwm_actual == g.pwm_target:
-        PWMOff(fw)
-        g.pwm_off_pending = False
-        g.led = LedState.OFF
-    yield fw.xMutex.give()
+    warnings.warn(
+        f"al5d_fw.firmware.pwm.{name} moved to al5d_fw.firmware.pwm_driver",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return getattr(pwm_driver, name)

@@ -34,7 +34,7 @@ here exactly where the firmware calls them, whatever computes them.
 from __future__ import annotations
 
 from collections.abc import Generator
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from al5d_fw.firmware.common import (
     CENTI,
@@ -46,6 +46,7 @@ from al5d_fw.firmware.common import (
     Pose,
     SpeedMode,
 )
+from al5d_fw.firmware.common_h import Firmware
 from al5d_fw.firmware.kinematic import REASON_GRIP, Unreachable, check_joint_ranges
 from al5d_fw.firmware.pwm import speed_counts
 from al5d_fw.firmware.serial_com import SendPacket
@@ -54,9 +55,6 @@ from al5d_fw.protocol import Angles, Logger, ProgramCommand
 from al5d_fw.protocol import Pose as XyzAbg
 from al5d_fw.rtos.calls import KernelCall, TaskBody
 from al5d_fw.rtos.config import PORT_MAX_DELAY
-
-if TYPE_CHECKING:
-    from al5d_fw.firmware.main import Firmware
 
 
 def LargestDistance(targets: tuple[int, ...], actual: tuple[int, ...]) -> int:  # noqa: N802

@@ -16,10 +16,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from al5d_fw.firmware.common import CENTI, LedState, Mode
-from al5d_fw.firmware.pwm import PWMOn
+from al5d_fw.firmware.common_h import Firmware
+from al5d_fw.firmware.pwm_driver import PWMOn
 from al5d_fw.mcu import DIVISORS_57600
 from al5d_fw.mcu.uart import (
     FCR_FIFO_ENABLE,
@@ -47,9 +46,6 @@ from al5d_fw.protocol import (
 )
 from al5d_fw.rtos.calls import TaskBody
 from al5d_fw.rtos.config import PORT_MAX_DELAY
-
-if TYPE_CHECKING:
-    from al5d_fw.firmware.main import Firmware
 
 LCR_8N1 = 0x03
 """U3LCR: 8 data bits, 1 stop bit, no parity, DLAB = 0."""

@@ -12,22 +12,21 @@ such inputs raise ValueError instead of guessing what the overflow would give.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Literal, overload
+from typing import TYPE_CHECKING, Literal, overload
 
-import numpy as np
-import numpy.typing as npt
+from al5d_fw.fixmath.inputs import int_scalar, is_array
+from al5d_fw.fixmath.tables import ATAN_LIST
 
-from al5d_fw.fixmath.blocks import map_blocks
-from al5d_fw.fixmath.inputs import int_array, int_scalar
-from al5d_fw.fixmath.tables import ATAN_LIST, ATAN_TABLE
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
 
-ATAN_TABLE_I32 = ATAN_TABLE.astype(np.int32)
+    from al5d_fw.fixmath.atan2_np import ATAN_TABLE_I32 as ATAN_TABLE_I32
+    from al5d_fw.fixmath.atan2_np import Uint16Array
+    from al5d_fw.fixmath.atan2_np import atan_table_step as atan_table_step
 
 AtanProfile = Literal["lerp", "nolerp"]
 ATAN_PROFILES: tuple[AtanProfile, ...] = ("lerp", "nolerp")
-
-Uint16Array = npt.NDArray[np.uint16]
-Int32Array = npt.NDArray[np.int32]
 
 SAFE_LIMIT = 1 << 19
 """Inputs must satisfy |x|, |y| < SAFE_LIMIT so that 4096 y fits in a 32-bit int."""
@@ -44,20 +43,12 @@ def _check_profile(profile: str) -> bool:
     return profile == "lerp"
 
 
-def _domain_error(x: object, y: object) -> ValueError:
+def domain_error(x: object, y: object) -> ValueError:
+    """The error for operands where the firmware's ``y << 12`` would overflow."""
     return ValueError(
         f"atan2_lookup({x}, {y}): |x| and |y| must be below 2**19 = {SAFE_LIMIT}, "
         "where the firmware's 32-bit 'y << 12' would overflow"
     )
-
-
-def _check_array_domain(x: npt.NDArray[np.integer], y: npt.NDArray[np.integer]) -> None:
-    if not x.size:
-        return
-    low, high = -SAFE_LIMIT, SAFE_LIMIT
-    if min(int(x.min()), int(y.min())) <= low or max(int(x.max()), int(y.max())) >= high:
-        bad = np.flatnonzero((np.abs(x) >= SAFE_LIMIT) | (np.abs(y) >= SAFE_LIMIT))[0]
-        raise _domain_error(int(x.flat[bad]), int(y.flat[bad]))
 
 
 ATAN_TABLE_LENGTH = 130
@@ -69,7 +60,7 @@ def _checked_kernel(lerp: bool, table: Sequence[int] = ATAN_LIST) -> Callable[[i
 
     def atan2_scalar(x: int, y: int) -> int:
         if abs(x) >= SAFE_LIMIT or abs(y) >= SAFE_LIMIT:
-            raise _domain_error(x, y)
+            raise domain_error(x, y)
         if y == 0:
             return 0 if x >= 0 else HALF_TURN
         octant = 0
@@ -106,7 +97,7 @@ def atan2_lookup_kernel(
     The kernel takes two Python ints (the domain is still checked) and skips the type and
     profile dispatch of :func:`atan2_lookup`, whose scalar path calls the same kernel. With
     ``table`` (130 uint16 entries, e.g. a user's table file) it runs the same steps on that
-    table, as :func:`atan_table_step` does for arrays.
+    table, as :func:`~al5d_fw.fixmath.atan2_np.atan_table_step` does for arrays.
     """
     lerp = _check_profile(profile)
     if table is None:
@@ -114,44 +105,6 @@ def atan2_lookup_kernel(
     if len(table) != ATAN_TABLE_LENGTH:
         raise ValueError(f"the atan table has {ATAN_TABLE_LENGTH} entries, not {len(table)}")
     return _checked_kernel(lerp, tuple(table))
-
-
-def _atan2_array(x: Int32Array, y: Int32Array, lerp: bool) -> Uint16Array:
-    """Vectorised steps 1-6 in int32, as the C; every lane takes the same path."""
-    on_axis = y == 0
-    axis_angle = np.where(x >= 0, 0, HALF_TURN)
-    below = y < 0
-    x, y = np.where(below, -x, x), np.abs(y)
-    left = x <= 0
-    x, y = np.where(left, y, x), np.where(left, -x, y)
-    upper = x <= y
-    x, y = np.where(upper, x + y, x), np.where(upper, y - x, y)
-    octant = (below.astype(np.int32) << 2) | (left.astype(np.int32) << 1) | upper
-    # Here x > 0 and 0 <= y <= x in every lane except (0, 0), whose result is replaced below:
-    # both operands are non-negative, so floor division equals C's truncating division.
-    t = (y << 12) // np.maximum(x, 1)
-    angle = (octant << 12) + atan_table_step(t, ATAN_TABLE_I32, lerp)
-    return np.where(on_axis, axis_angle, angle).astype(np.uint16)
-
-
-def atan_table_step(t: Int32Array, table: Int32Array, lerp: bool) -> Int32Array:
-    """Steps 5-6 on int32 t = floor(4096 y / x) (0..4095): the octant-0 binary angle v >> 3
-    from the 130-entry int32 ``table`` (the generated one, or a changed one for studies:
-    al5d_fw.analysis.tables), interpolated if ``lerp``."""
-    i, h = t >> 5, t & 31
-    v = np.take(table, i)  # np.take: a much faster gather than fancy indexing
-    if lerp:
-        v += ((np.take(table, i + 1) - v) * h) >> 5
-    step: Int32Array = v >> 3
-    return step
-
-
-def _atan2_lerp(x: Int32Array, y: Int32Array) -> Uint16Array:
-    return _atan2_array(x, y, lerp=True)
-
-
-def _atan2_nolerp(x: Int32Array, y: Int32Array) -> Uint16Array:
-    return _atan2_array(x, y, lerp=False)
 
 
 @overload
@@ -172,20 +125,23 @@ def atan2_lookup(
     list) is a TypeError.
     """
     lerp = _check_profile(profile)
-    if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-        xa, ya = np.broadcast_arrays(_operand_array(x, "x"), _operand_array(y, "y"))
-        _check_array_domain(xa, ya)
-        kernel = _atan2_lerp if lerp else _atan2_nolerp
-        x32, y32 = xa.astype(np.int32), ya.astype(np.int32)
-        return map_blocks(kernel, np.uint16, x32, y32)
+    if is_array(x) or is_array(y):
+        from al5d_fw.fixmath import atan2_np
+
+        return atan2_np.atan2_lookup_array(x, y, lerp)
     xi = x if type(x) is int else int_scalar(x, "atan2_lookup", "x")
     yi = y if type(y) is int else int_scalar(y, "atan2_lookup", "y")
     return _SCALAR_KERNELS[profile](xi, yi)
 
 
-def _operand_array(value: object, name: str) -> npt.NDArray[np.generic]:
-    """An array operand as it is, a scalar one as a 0-d int64 array (TypeError if neither)."""
-    if isinstance(value, np.ndarray):
-        int_array(value, "atan2_lookup", name)
-        return value
-    return np.asarray(int_scalar(value, "atan2_lookup", name), dtype=np.int64)
+_MOVED = ("ATAN_TABLE_I32", "atan_table_step")
+"""Vectorised names that moved to al5d_fw.fixmath.atan2_np."""
+
+
+def __getattr__(name: str) -> object:
+    """The names of :data:`_MOVED`, from al5d_fw.fixmath.atan2_np (imported when asked for)."""
+    if name in _MOVED:
+        from al5d_fw.fixmath import atan2_np
+
+        return getattr(atan2_np, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

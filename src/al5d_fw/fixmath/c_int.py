@@ -10,17 +10,23 @@ Python's ``//`` and ``%`` floor instead. They appear here only inside :func:`c_d
 
 The one float helper, :func:`f32_to_int32`, takes a float (or float array) and converts it
 as C's ``(int32_t)`` cast does.
+
+The scalar forms need no numpy (the firmware's path never imports it); the array forms
+import it where they run (it is loaded anyway once an array exists).
 """
 
 from __future__ import annotations
 
-from typing import overload
+from typing import TYPE_CHECKING, overload
 
-import numpy as np
-import numpy.typing as npt
+from al5d_fw.fixmath.inputs import is_array
 
-IntArray = npt.NDArray[np.integer]
-Int64Array = npt.NDArray[np.int64]
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
+
+    IntArray = npt.NDArray[np.integer]
+    Int64Array = npt.NDArray[np.int64]
 
 INT16_MIN, INT16_MAX = -(1 << 15), (1 << 15) - 1
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
@@ -29,6 +35,8 @@ UINT32_MAX = (1 << 32) - 1
 
 
 def _as_int64(value: IntArray) -> Int64Array:
+    import numpy as np
+
     if not np.issubdtype(value.dtype, np.integer):
         raise TypeError(f"expected an integer array, got dtype {value.dtype}")
     return value.astype(np.int64, copy=False)
@@ -41,7 +49,7 @@ def wrap_signed(value: IntArray, bits: int) -> Int64Array: ...
 def wrap_signed(value: int | IntArray, bits: int) -> int | Int64Array:
     """Two's-complement wrap of ``value`` to a signed ``bits``-wide integer (as a C store)."""
     half = 1 << (bits - 1)
-    if isinstance(value, np.ndarray):
+    if is_array(value):
         return ((_as_int64(value) + half) & ((1 << bits) - 1)) - half
     return ((value + half) & ((1 << bits) - 1)) - half
 
@@ -52,7 +60,7 @@ def wrap_unsigned(value: int, bits: int) -> int: ...
 def wrap_unsigned(value: IntArray, bits: int) -> Int64Array: ...
 def wrap_unsigned(value: int | IntArray, bits: int) -> int | Int64Array:
     """Wrap ``value`` modulo 2**bits into 0..2**bits-1 (C conversion to an unsigned type)."""
-    if isinstance(value, np.ndarray):
+    if is_array(value):
         return _as_int64(value) & ((1 << bits) - 1)
     return value & ((1 << bits) - 1)
 
@@ -104,7 +112,9 @@ def c_div(a: int | IntArray, b: int | IntArray) -> int | Int64Array:
 
     Raises ZeroDivisionError for a zero divisor (undefined in C), in the array form too.
     """
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+    if is_array(a) or is_array(b):
+        import numpy as np
+
         a64 = _as_int64(np.asarray(a))
         b64 = _as_int64(np.asarray(b))
         if np.any(b64 == 0):
@@ -138,7 +148,7 @@ def asr(value: int | IntArray, shift: int) -> int | Int64Array:
     """Arithmetic shift right (GCC's ``>>`` on a signed operand): floor(value / 2**shift)."""
     if not 0 <= shift < 64:
         raise ValueError(f"shift count {shift} is outside 0..63")
-    if isinstance(value, np.ndarray):
+    if is_array(value):
         return _as_int64(value) >> shift
     return value >> shift
 
@@ -150,8 +160,9 @@ def saturate(value: IntArray, bits: int) -> Int64Array: ...
 def saturate(value: int | IntArray, bits: int) -> int | Int64Array:
     """Clamp to the signed ``bits``-wide range, as the CMSIS __SSAT intrinsic."""
     low, high = -(1 << (bits - 1)), (1 << (bits - 1)) - 1
-    if isinstance(value, np.ndarray):
-        return np.clip(_as_int64(value), low, high)
+    if is_array(value):
+        clipped: Int64Array = _as_int64(value).clip(low, high)
+        return clipped
     return low if value < low else high if value > high else value
 
 
@@ -174,7 +185,9 @@ def f32_to_int32(value: float | np.floating | npt.NDArray[np.floating]) -> int |
     NaN and values whose truncation lies outside int32 are undefined behaviour in C: they
     raise ValueError instead.
     """
-    if isinstance(value, np.ndarray):
+    if is_array(value):
+        import numpy as np
+
         if not np.issubdtype(value.dtype, np.floating):
             raise TypeError(f"expected a float array, got dtype {value.dtype}")
         truncated = np.trunc(value.astype(np.float64))

@@ -9,31 +9,28 @@ Output: Q15 (int16, 32767 ~ +1.0). Two profiles:
 - ``cmsis-linear``: CMSIS-DSP V1.4.2 and later (and PyPI ``cmsisdsp``): a 513-entry table and
   linear interpolation; the input is taken modulo 32768; every output is even.
 
-The scalar path (Python ints) and the vectorised path (numpy, int32 like the C) are two
+The scalar path (Python ints, no numpy: the firmware's) and the vectorised path (numpy, int32
+like the C; al5d_fw.fixmath.sine_np, imported when an array is first passed) are two
 renderings of the same integer steps and agree bit for bit on every int16 input.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Literal, overload
+from typing import TYPE_CHECKING, Literal, overload
 
-import numpy as np
-import numpy.typing as npt
+from al5d_fw.fixmath.inputs import int_scalar, is_array
+from al5d_fw.fixmath.tables import SINE_CUBIC_LIST, SINE_LINEAR_LIST
 
-from al5d_fw.fixmath.blocks import map_blocks
-from al5d_fw.fixmath.inputs import int_array, int_scalar
-from al5d_fw.fixmath.tables import (
-    SINE_CUBIC_LIST,
-    SINE_CUBIC_TABLE,
-    SINE_LINEAR_LIST,
-    SINE_LINEAR_TABLE,
-)
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
+
+    from al5d_fw.fixmath.sine_np import Int16Array
+    from al5d_fw.fixmath.sine_np import sin_q15_on_table as sin_q15_on_table
 
 SineProfile = Literal["cmsis-cubic", "cmsis-linear"]
 SINE_PROFILES: tuple[SineProfile, ...] = ("cmsis-cubic", "cmsis-linear")
-
-Int16Array = npt.NDArray[np.int16]
 
 QUARTER_TURN = 0x2000
 """pi / 2 as a binary angle."""
@@ -44,9 +41,6 @@ ONE_THIRD_Q15 = 0x2AAA  # 10922
 ONE_SIXTH_Q15 = 0x1555  # 5461
 ONE_Q15 = 0x7FFF  # 32767, CMSIS's "1"
 
-_CUBIC_I32 = SINE_CUBIC_TABLE.astype(np.int32)
-_LINEAR_I32 = SINE_LINEAR_TABLE.astype(np.int32)
-
 
 def _check_int16_scalar(x: object, routine: str) -> int:
     """An int or numpy integer angle in the int16 range as an int (TypeError, ValueError)."""
@@ -54,15 +48,6 @@ def _check_int16_scalar(x: object, routine: str) -> int:
     if not -32768 <= angle <= 32767:
         raise ValueError(f"angle {angle} is outside the int16 range -32768..32767")
     return angle
-
-
-def _as_int32_angles(x: npt.NDArray[np.generic], routine: str) -> npt.NDArray[np.int32]:
-    int_array(x, routine, "the angles")
-    if np.can_cast(x.dtype, np.int16):
-        return x.astype(np.int32)
-    if x.size and (int(x.min()) < -32768 or int(x.max()) > 32767):
-        raise ValueError("angles must lie in the int16 range -32768..32767")
-    return x.astype(np.int32)
 
 
 def _cubic_weights(f: int) -> tuple[int, int, int, int]:
@@ -76,18 +61,17 @@ def _cubic_weights(f: int) -> tuple[int, int, int, int]:
     return wa, wb, wc, wd
 
 
-_CUBIC_WEIGHTS: tuple[tuple[int, int, int, int], ...] = tuple(
+CUBIC_WEIGHTS: tuple[tuple[int, int, int, int], ...] = tuple(
     _cubic_weights(r << 8) for r in range(-127, 128)
 )
 """The weights depend on the remainder r = x - 128 tdiv(x, 128) (-127..127) alone, so they
 are computed once per remainder (index r + 127), for the scalar and the array path."""
-_CUBIC_WEIGHT_ARRAYS = tuple(np.array(w, dtype=np.int32) for w in zip(*_CUBIC_WEIGHTS, strict=True))
 
 
 def _cubic_kernel(s: Sequence[int]) -> Callable[[int], int]:
     """FIXMATH.md 1 on one int16 angle with the 259-entry table ``s``; intermediates fit
     in int32 as in the C."""
-    weights = _CUBIC_WEIGHTS
+    weights = CUBIC_WEIGHTS
 
     def sin_cubic(x: int) -> int:
         n0 = -((-x) >> 7) if x < 0 else x >> 7  # tdiv(x, 128): truncation toward zero
@@ -100,22 +84,6 @@ def _cubic_kernel(s: Sequence[int]) -> Callable[[int], int]:
 
 
 _sin_cubic_scalar = _cubic_kernel(SINE_CUBIC_LIST)
-
-
-def _sin_cubic_array(
-    x: npt.NDArray[np.int32], table: npt.NDArray[np.int32] = _CUBIC_I32
-) -> Int16Array:
-    """Vectorised FIXMATH.md 1 in int32 arithmetic (numpy ``>>`` is arithmetic)."""
-    n0 = (x + ((x >> 31) & 127)) >> 7  # tdiv(x, 128), the compiler's bias-then-shift
-    i = x - (n0 << 7) + 127
-    n = np.maximum(n0, 0)
-    s, (wa, wb, wc, wd) = table, _CUBIC_WEIGHT_ARRAYS
-    acc = np.take(s, n) * np.take(wa, i)  # np.take: a much faster gather than indexing
-    acc += np.take(s, n + 1) * np.take(wb, i)
-    acc += np.take(s, n + 2) * np.take(wc, i)
-    acc += np.take(s, n + 3) * np.take(wd, i)
-    result: Int16Array = np.clip(acc >> 15, -32768, 32767).astype(np.int16)
-    return result
 
 
 def _linear_kernel(m: Sequence[int]) -> Callable[[int], int]:
@@ -132,18 +100,6 @@ def _linear_kernel(m: Sequence[int]) -> Callable[[int], int]:
 
 
 _sin_linear_scalar = _linear_kernel(SINE_LINEAR_LIST)
-
-
-def _sin_linear_array(
-    u: npt.NDArray[np.int32], table: npt.NDArray[np.int32] = _LINEAR_I32
-) -> Int16Array:
-    """Vectorised FIXMATH.md 2 on angles already reduced to 0..0x7FFF."""
-    m = table
-    i = u >> 6
-    f = (u & 63) << 9
-    p = ((32768 - f) * np.take(m, i)) >> 16
-    result: Int16Array = (((p * 65536 + f * np.take(m, i + 1)) >> 16) * 2).astype(np.int16)
-    return result
 
 
 _SCALAR_KERNELS: dict[str, Callable[[int], int]] = {
@@ -164,10 +120,10 @@ def sin_q15_kernel(
     The kernel takes a Python int binary angle already reduced to one turn (0..0x7FFF),
     unchecked, and gives what :func:`sin_q15` gives for it; with ``table`` (the profile's
     259 or 513 int16 entries, e.g. a user's table file) it computes the same steps on that
-    table, as :func:`sin_q15_on_table` does for arrays.
+    table, as :func:`~al5d_fw.fixmath.sine_np.sin_q15_on_table` does for arrays.
     """
     if profile not in _SCALAR_KERNELS:
-        raise _unknown_profile(profile)
+        raise unknown_profile(profile)
     if table is None:
         return _SCALAR_KERNELS[profile]
     if len(table) != SINE_TABLE_LENGTHS[profile]:
@@ -192,33 +148,16 @@ def sin_q15(
     Under ``cmsis-cubic`` inputs x <= -128 hit V1.4.1's index clamp and give meaningless
     values, reproduced as the C computes them; the firmware never passes them.
     """
-    if isinstance(x, np.ndarray):
-        angles = _as_int32_angles(x, "sin_q15")
-        if profile == "cmsis-cubic":
-            return map_blocks(_sin_cubic_array, np.int16, angles)
-        if profile == "cmsis-linear":
-            reduced = angles & TURN_MASK
-            return map_blocks(_sin_linear_array, np.int16, reduced)
-        raise _unknown_profile(profile)
+    if is_array(x):
+        from al5d_fw.fixmath import sine_np
+
+        return sine_np.sin_q15_array(x, profile, "sin_q15")
     x = _check_int16_scalar(x, "sin_q15")
     if profile == "cmsis-cubic":
         return _sin_cubic_scalar(x)
     if profile == "cmsis-linear":
         return _sin_linear_scalar(x & TURN_MASK)
-    raise _unknown_profile(profile)
-
-
-def sin_q15_on_table(
-    x: npt.NDArray[np.int32], table: npt.NDArray[np.int32], profile: SineProfile
-) -> Int16Array:
-    """The array path of :func:`sin_q15` on int32 angles (unchecked) with ``table`` (int32,
-    the profile's 259 or 513 entries) in place of the generated one: for studies of a
-    changed table (al5d_fw.analysis.tables)."""
-    if profile == "cmsis-cubic":
-        return _sin_cubic_array(x, table)
-    if profile == "cmsis-linear":
-        return _sin_linear_array(x & TURN_MASK, table)
-    raise _unknown_profile(profile)
+    raise unknown_profile(profile)
 
 
 @overload
@@ -234,11 +173,23 @@ def cos_q15(
     15 bits; for ``cmsis-linear`` it is arm_cos_q15 of current CMSIS-DSP (the same rule).
     """
     if profile not in SINE_PROFILES:
-        raise _unknown_profile(profile)
-    if isinstance(x, np.ndarray):
-        return sin_q15((_as_int32_angles(x, "cos_q15") + QUARTER_TURN) & TURN_MASK, profile)
+        raise unknown_profile(profile)
+    if is_array(x):
+        from al5d_fw.fixmath import sine_np
+
+        return sine_np.cos_q15_array(x, profile)
     return sin_q15((_check_int16_scalar(x, "cos_q15") + QUARTER_TURN) & TURN_MASK, profile)
 
 
-def _unknown_profile(profile: str) -> ValueError:
+def unknown_profile(profile: str) -> ValueError:
+    """The error for a sine profile that is not one of SINE_PROFILES."""
     return ValueError(f"unknown sine profile {profile!r}; choose one of {', '.join(SINE_PROFILES)}")
+
+
+def __getattr__(name: str) -> object:
+    """sin_q15_on_table, which moved to al5d_fw.fixmath.sine_np (imported when asked for)."""
+    if name == "sin_q15_on_table":
+        from al5d_fw.fixmath import sine_np
+
+        return sine_np.sin_q15_on_table
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

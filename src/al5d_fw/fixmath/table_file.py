@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.fixmath.atan2 import ATAN_TABLE_LENGTH
 from al5d_fw.fixmath.sine import SINE_TABLE_LENGTHS
 
@@ -41,7 +42,7 @@ _COMMENT = re.compile(r"(#|//).*$")
 _IGNORED = str.maketrans({"{": " ", "}": " ", ";": " ", ",": " "})
 
 
-class TableFileError(ValueError):
+class TableFileError(Al5dError, ValueError):
     """A table file that cannot be used; the message names the file and, if any, the line."""
 
 

@@ -38,6 +38,7 @@ from typing import Protocol, cast
 
 import serial
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.mcu.uart import BAUD_RATE
 from al5d_fw.port_url import BUSY_PREFIX, check_url
 from al5d_fw.protocol import (
@@ -92,7 +93,7 @@ class _Port(Protocol):
     def close(self) -> None: ...
 
 
-class ClientError(Exception):
+class ClientError(Al5dError):
     """The client could not do what was asked (port, line or board trouble)."""
 
 

@@ -17,21 +17,22 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Never, TextIO
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING, Never, TextIO
 
 from al5d_fw.board import CYCLES_PER_MS
 from al5d_fw.firmware.common import START_JOINTS, JointAngles
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.fixed_point import port_routines
 from al5d_fw.firmware.kinematic import Unreachable, inverse_kinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.pwm import joint_matches
 from al5d_fw.firmware.robot_control import CommandPose, LargestDistance, MoveTicks, SkipTicks
 from al5d_fw.host.client import BAUDRATE, Client, ClientError, parse_task_list
 from al5d_fw.host.program_file import format_line, load_program
 from al5d_fw.mcu.uart import FRAME_BITS
 from al5d_fw.protocol import DEFAULT_PROFILE, Logger, Program, ProgramCommand, WireProfile, frame
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 END_MARGIN_MS = 20.0
 """Virtual ms :func:`play_program` keeps listening after a run's predicted end."""
@@ -288,6 +289,8 @@ def run_play(
     out = sys.stdout if out is None else out
     program = load_program(path)
     count = len(program.commands)
+    from tqdm import tqdm  # imported here, not at start-up (about 30 ms)
+
     with Client(url, timeout=timeout) as client:
         bar = tqdm(total=count, unit="cmd", file=sys.stderr, dynamic_ncols=True)
         try:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.protocol import DEFAULT_PROFILE, Program, ProgramCommand, WireProfile, encode_packet
 from al5d_fw.protocol.messages import Field
 
@@ -29,7 +30,7 @@ MAX_FILE_BYTES = 64 * 1024
 _INTEGER = re.compile(r"[ \t]*[+-]?[0-9]+[ \t]*")
 
 
-class ProgramFileError(ValueError):
+class ProgramFileError(Al5dError, ValueError):
     """A program file that breaks the format: ``str()`` is ``source:line: reason``."""
 
     def __init__(self, source: str, line: int, reason: str) -> None:

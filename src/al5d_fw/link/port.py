@@ -19,6 +19,7 @@ import threading
 
 import serial
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.link.endpoint import BOARD_LINE, POLL_S, Endpoint, Inbox, OutputQueue, start_thread
 from al5d_fw.port_url import check_url
 
@@ -26,7 +27,7 @@ REOPEN_S = 0.5
 """Pause between attempts to open a port that has gone, seconds."""
 
 
-class PortOpenError(OSError):
+class PortOpenError(Al5dError, OSError):
     """The port cannot be opened at start."""
 
 

@@ -28,6 +28,7 @@ import time
 import tty
 from pathlib import Path
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.link.endpoint import (
     BOARD_LINE,
     POLL_S,
@@ -56,7 +57,7 @@ _CMSPAR = getattr(termios, "CMSPAR", 0)
 _CFLAG, _ISPEED, _OSPEED = 2, 4, 5
 
 
-class LinkError(OSError):
+class LinkError(Al5dError, OSError):
     """The ``--link`` path cannot be used."""
 
 

@@ -10,11 +10,12 @@ of its own that only move bytes (:mod:`al5d_fw.link.endpoint`). The board thread
 2. the board runs to the virtual time of the wall clock now (at most :data:`MAX_STEP_S` of
    wall time per step, so a late chunk of host bytes waits at most that long);
 3. the bytes whose stop bit ended (``ByteSent``) go to every endpoint;
-4. it sleeps until the wall time of the board's next event (a clock event or the end of the
-   running task's computation; at least :data:`MIN_WAIT_S`), or until host bytes or a note
-   arrive.
+4. it sleeps until the wall time of the board's next activity (``Board.next_activity``: an
+   event other than a tick that only counts, or the end of the running task's computation;
+   at least :data:`MIN_WAIT_S`, at most :data:`MAX_WAIT_S`), or until host bytes or a note
+   arrive. An idle board wakes for its timers (every 20 ms) and the LED, not every tick.
 
-Lag: for each step, how late (wall seconds) the first event it ran was; above
+Lag: for each step, how late (wall seconds) the first activity it ran was; above
 :data:`~al5d_fw.link.pacing.LAG_WARNING_S` a warning (once per episode). Virtual time then
 catches up: the wall-clock mapping never moves.
 
@@ -41,8 +42,10 @@ from types import TracebackType
 from typing import Self
 
 from al5d_fw.board import CYCLES_PER_MS, Board, BoardEvent, BoardReset
+from al5d_fw.errors import Al5dError
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.fixed_point import ConfigError
-from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig, FirmwareStartError
+from al5d_fw.firmware.main import FirmwareStartError
 from al5d_fw.link.endpoint import (
     BOARD_LINE,
     Control,
@@ -86,7 +89,7 @@ JOIN_S = 5.0
 Log = Callable[[str], None]
 
 
-class ServeError(Exception):
+class ServeError(Al5dError):
     """serve cannot start, or its board thread failed; ``exit_code`` is the command's exit
     status (2, or :data:`EXIT_USER_C` when the user's C failed)."""
 
@@ -404,7 +407,7 @@ class Server:
     def _step(self, board: Board, wait: bool) -> None:
         pacer = self._pacer
         self._controls(board)
-        due = _next_due(board)
+        due = board.next_activity()
         self._inputs(board)
         target = max(board.now, pacer.cycle_at(pacer.now()))
         step_to = min(target, board.now + self._max_step)
@@ -421,13 +424,13 @@ class Server:
 
     def _sleep(self, board: Board) -> None:
         pacer = self._pacer
-        due = _next_due(board)
+        due = board.next_activity()
         timeout = MAX_WAIT_S if due is None else pacer.wall_at(due + 1) - pacer.now()
         timeout = min(MAX_WAIT_S, max(MIN_WAIT_S, timeout))
         self._inbox.wait(timeout, want_data=self._can_take(board))
 
     def _can_take(self, board: Board) -> bool:
-        return board.uart.host_pending() < HOST_BACKLOG
+        return board.host_backlog() < HOST_BACKLOG
 
     def _inputs(self, board: Board) -> None:
         """Host bytes into the UART at the cycles of their arrival, recorded as sent."""
@@ -437,7 +440,7 @@ class Server:
             if cycle > board.now:
                 board.run_until(cycle)
                 self._flush()
-            elif board.uart.host_pending() == 0:
+            elif board.host_backlog() == 0:
                 late = (board.now - cycle) / (CCLK_HZ * pacer.speed)
                 self.input_late = max(self.input_late, late)
             cycle = board.now
@@ -543,19 +546,6 @@ class Server:
         lines += [endpoint.report() for endpoint in self._endpoints]
         lines += [f"warning: {text}" for text in stats.warnings]
         return "\n".join(lines)
-
-
-def _next_due(board: Board) -> int | None:
-    """The cycle of the board's next event: a clock event, or the end of the running task's
-    computation."""
-    event = board.clock.peek()
-    due = None if event is None else event.cycle
-    tcb = board.kernel.current
-    remaining = None if tcb is None else tcb.remaining_cycles
-    if remaining:
-        end = board.now + remaining
-        due = end if due is None else min(due, end)
-    return due
 
 
 def _os_text(label: str, error: OSError) -> str:

@@ -6,7 +6,8 @@ changes to observers as small frozen dataclasses (the frequent ones, UART bytes,
 and pin changes, are built only while an observer listens). ``reset()`` on each block is the
 system reset (every register back to its documented UM10360 reset value).
 
-- :mod:`~al5d_fw.mcu.pwm`: PWM1, the six servo outputs.
+- :mod:`~al5d_fw.mcu.pwm`: PWM1, the six servo outputs; its counter arithmetic is
+  :mod:`~al5d_fw.mcu.pwm_counter` (shared with the VCD export).
 - :mod:`~al5d_fw.mcu.uart`: UART3, the PC link at 57600 baud.
 - :mod:`~al5d_fw.mcu.gpio`: GPIO port 1 and the status LED.
 - :mod:`~al5d_fw.mcu.systick`: the SysTick registers FreeRTOS programs.

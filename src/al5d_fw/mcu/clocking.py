@@ -9,8 +9,14 @@ counter confirms it. PCLKSEL is not modelled: the divider is this one constant.
 
 from __future__ import annotations
 
+from al5d_fw.errors import Al5dError
+
 CCLK_HZ = 100_000_000
 """CPU clock (Hz): the virtual clock counts these cycles."""
+
+CYCLES_PER_MS = CCLK_HZ // 1_000
+"""CPU cycles per millisecond (100 000): also one FreeRTOS tick (configTICK_RATE_HZ 1000),
+the unit of every ``*_ms`` value and of the trace's tick column. The one statement of it."""
 
 PCLK_DIVIDER = 4
 """CPU cycles per peripheral clock (PCLKSEL = 00: CCLK / 4)."""
@@ -22,5 +28,5 @@ U32_MASK = 0xFFFF_FFFF
 """A 32-bit register's bits."""
 
 
-class UnsupportedConfigurationError(ValueError):
+class UnsupportedConfigurationError(Al5dError, ValueError):
     """A register setting whose hardware behaviour the model does not emulate."""

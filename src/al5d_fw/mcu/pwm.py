@@ -35,9 +35,9 @@ cycle start comes after it; outputs are low outside PWM mode and when disabled i
 counter reset leaves the output flip-flops as they are; reading MRn returns the last value
 written (the shadow).
 
-Edges are computed arithmetically from an anchor (:class:`_Segment`); the model schedules one
-clock event per cycle start only while a latch is pending, so a cycle in which nothing changes
-costs nothing.
+Edges are computed arithmetically from an anchor by :class:`~al5d_fw.mcu.pwm_counter.PwmCounter`
+(the counter model :mod:`al5d_fw.trace.vcd` shares); the model schedules one clock event per
+cycle start only while a latch is pending, so a cycle in which nothing changes costs nothing.
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ from types import MappingProxyType
 from typing import NamedTuple
 
 from al5d_fw.clock import Clock, Event
-from al5d_fw.mcu.clocking import PCLK_DIVIDER, PCLK_HZ, U32_MASK, UnsupportedConfigurationError
+from al5d_fw.mcu.clocking import PCLK_HZ, U32_MASK, UnsupportedConfigurationError
+from al5d_fw.mcu.pwm_counter import PwmCounter, output_sets, reset_counter
 
 CHANNELS = (1, 2, 3, 4, 5, 6)
 """The PWM output channels PWM1.1 .. PWM1.6 (match registers MR1 .. MR6)."""
@@ -73,7 +74,6 @@ _PCR_SELECT_BITS = 0x7C
 _PCR_ENABLE_BITS = 0x3F << (PCR_ENABLE_SHIFT + 1)
 
 _LER_BITS = 0x7F
-_WRAP = 1 << 32
 _COUNTS_PER_US = PCLK_HZ // 1_000_000
 
 
@@ -137,137 +137,30 @@ PwmObserver = Callable[[PwmEvent], None]
 
 
 class _Segment(NamedTuple):
-    """The counter from one anchor on while no register changes: all the edges need.
+    """The counter from one anchor on (:class:`PwmCounter`) and the output flip-flops at
+    that anchor (``high``: bit n = channel n). Immutable, as the counter."""
 
-    ``cycle`` is a PCLK tick of the counter's grid (or the cycle the counter stopped or
-    started); ``tc`` and ``pc`` are TC and PC there; ``at_match`` says the anchor is a
-    processed match-0 event (the next count resets TC); ``high`` holds the output
-    flip-flops at the anchor (bit n = channel n); ``match`` the effective MR0..MR6.
-    Immutable: a register change makes a new one (``_replace``).
-    """
-
-    cycle: int
-    tc: int
-    pc: int
-    at_match: bool
+    counter: PwmCounter
     high: int
-    match: tuple[int, ...]
-    pr: int
-    mcr: int
-    pwm_mode: bool
-    counting: bool
 
 
 def _reset_segment(cycle: int) -> _Segment:
-    return _Segment(cycle, 0, 0, False, 0, (0,) * 7, 0, 0, False, False)
-
-
-def _after_match(seg: _Segment) -> int:
-    """TC after the count that follows a match-0 event."""
-    if seg.mcr & MCR_MR0_RESET:
-        return 1 if seg.pwm_mode else 0
-    return (seg.match[0] + 1) & U32_MASK
-
-
-def _period(seg: _Segment) -> int:
-    """Counts from one match-0 event to the next (MR0 in PWM mode)."""
-    return 1 + ((seg.match[0] - _after_match(seg)) % _WRAP)
-
-
-def _base(seg: _Segment) -> int:
-    """TC "before" count 1: TC after count j (before the first match) is base + j."""
-    return _after_match(seg) - 1 if seg.at_match else seg.tc
-
-
-def _counts_to(seg: _Segment, value: int) -> int:
-    """The count (>= 1) at which TC first equals ``value`` (before any reset)."""
-    return ((value - _base(seg) - 1) % _WRAP) + 1
-
-
-def _counts_at(seg: _Segment, cycle: int) -> int:
-    """Counts completed between the anchor and ``cycle`` (inclusive)."""
-    if not seg.counting or cycle <= seg.cycle:
-        return 0
-    return (seg.pc + (cycle - seg.cycle) // PCLK_DIVIDER) // (seg.pr + 1)
-
-
-def _count_cycle(seg: _Segment, count: int) -> int:
-    """CPU cycle of the anchor's ``count``-th count."""
-    return seg.cycle + PCLK_DIVIDER * (count * (seg.pr + 1) - seg.pc)
-
-
-def _tc_after(seg: _Segment, counts: int) -> int:
-    first = _counts_to(seg, seg.match[0])
-    if counts < first:
-        return seg.tc if counts == 0 else (_base(seg) + counts) & U32_MASK
-    offset = (counts - first) % _period(seg)
-    return seg.match[0] if offset == 0 else (_after_match(seg) + offset - 1) & U32_MASK
-
-
-def _rises(seg: _Segment, channel: int, matched: int) -> bool:
-    """Output level right after a match-0 event of value ``matched`` (UM10360 24.5.1)."""
-    value = seg.match[channel]
-    return value not in (0, matched)
-
-
-def _level_after(seg: _Segment, channel: int, counts: int) -> bool:
-    """Output flip-flop of ``channel`` after ``counts`` counts from the anchor."""
-    if not seg.pwm_mode:
-        return False
-    first = _counts_to(seg, seg.match[0])
-    clear = _counts_to(seg, seg.match[channel])
-    if counts < first:
-        return bool(seg.high >> channel & 1) and not clear <= counts
-    offset = (counts - first) % _period(seg)
-    fall = ((seg.match[channel] - _after_match(seg)) % _WRAP) + 1
-    return _rises(seg, channel, seg.match[0]) and offset < fall
+    """Every register at its reset value 0: stopped, timer mode, MR0..MR6 = 0, MCR = 0."""
+    return _Segment(reset_counter(cycle, mr0_reset=False), 0)
 
 
 def _levels_after(seg: _Segment, counts: int) -> int:
-    return sum(1 << n for n in CHANNELS if _level_after(seg, n, counts))
+    """The output flip-flops (bit n = channel n) after ``counts`` counts from the anchor."""
+    counter, high = seg.counter, seg.high
+    return sum(1 << n for n in CHANNELS if counter.level_after(n, counts, bool(high >> n & 1)))
 
 
 def _advance(seg: _Segment, cycle: int) -> _Segment:
-    """The same counter re-anchored at the last count boundary at or before ``cycle``."""
-    if not seg.counting:
-        return seg._replace(cycle=max(cycle, seg.cycle))
-    ticks = (cycle - seg.cycle) // PCLK_DIVIDER
-    position = seg.pc + ticks
-    counts = position // (seg.pr + 1)
-    first = _counts_to(seg, seg.match[0])
-    at_match = (counts == 0 and seg.at_match) or (
-        counts >= first and (counts - first) % _period(seg) == 0
-    )
-    return seg._replace(
-        cycle=seg.cycle + PCLK_DIVIDER * ticks,
-        tc=_tc_after(seg, counts),
-        pc=position % (seg.pr + 1),
-        at_match=at_match,
-        high=_levels_after(seg, counts),
-    )
-
-
-def _next_start_after(seg: _Segment, cycle: int) -> int | None:
-    """CPU cycle of the first match-0 event strictly after ``cycle``; None when stopped.
-
-    The match-0 events fall on a grid: the first one (after the anchor, so after any
-    ``cycle`` before it), then one every MR0 period of (PR + 1) PCLK periods."""
-    if not seg.counting:
-        return None
-    first = _count_cycle(seg, _counts_to(seg, seg.match[0]))
-    if cycle < first:
-        return first
-    step = PCLK_DIVIDER * (seg.pr + 1) * _period(seg)
-    return first + ((cycle - first) // step + 1) * step
-
-
-def _pulse_counts(seg: _Segment, channel: int) -> int:
-    """High time per PWM cycle in PWM mode (counts) of the effective values."""
-    pwm = seg._replace(pwm_mode=True)
-    if not _rises(pwm, channel, pwm.match[0]):
-        return 0
-    fall = ((pwm.match[channel] - _after_match(pwm)) % _WRAP) + 1
-    return min(fall, _period(pwm))
+    """The same counter and outputs re-anchored at the last PCLK edge at or before ``cycle``."""
+    counter = seg.counter
+    if not counter.counting:
+        return seg._replace(counter=counter.advance(cycle))
+    return _Segment(counter.advance(cycle), _levels_after(seg, counter.counts_at(cycle)))
 
 
 class Pwm1:
@@ -285,6 +178,7 @@ class Pwm1:
         now = self._clock.now
         self._seg = _reset_segment(now)
         self._shadow = [0] * 7
+        self._mcr = 0
         self._ler = 0
         self._pcr = 0
         self._tcr = 0
@@ -306,23 +200,24 @@ class Pwm1:
         self._sync()
         now = self._clock.now
         value &= _TCR_BITS
-        old = _advance(self._seg, now)
+        old_seg = _advance(self._seg, now)
+        old = old_seg.counter
         reset = bool(value & TCR_COUNTER_RESET)
         counting = bool(value & TCR_COUNTER_ENABLE) and not reset
         pwm_mode = bool(value & TCR_PWM_ENABLE)
-        seg = old._replace(tc=0, pc=0, at_match=False) if reset else old
-        seg = seg._replace(
-            cycle=seg.cycle if (old.counting and counting) else now,
-            high=seg.high if pwm_mode == old.pwm_mode else 0,
+        counter = old._replace(tc=0, pc=0, at_match=False) if reset else old
+        counter = counter._replace(
+            cycle=counter.cycle if (old.counting and counting) else now,
             counting=counting,
             pwm_mode=pwm_mode,
         )
+        high = old_seg.high if pwm_mode == old.pwm_mode else 0
         reset_rises = reset and not self._tcr & TCR_COUNTER_RESET
         self._tcr = value
-        self._replace_segment(seg)
-        self._report_tcr(old, seg, reset_rises, now)
+        self._replace_segment(_Segment(counter, high))
+        self._report_tcr(old, counter, reset_rises, now)
 
-    def _report_tcr(self, old: _Segment, new: _Segment, reset_rises: bool, now: int) -> None:
+    def _report_tcr(self, old: PwmCounter, new: PwmCounter, reset_rises: bool, now: int) -> None:
         if old.counting and not new.counting:
             self._emit(CounterStopped(now, old.tc))
         if reset_rises:
@@ -336,7 +231,8 @@ class Pwm1:
         """PWM1PR (UM10360 24.6): TC advances every value + 1 PCLK; PC restarts at 0."""
         self._sync()
         seg = _advance(self._seg, self._clock.now)
-        self._replace_segment(seg._replace(pr=value & U32_MASK, pc=0))
+        counter = seg.counter._replace(pr=value & U32_MASK, pc=0)
+        self._replace_segment(seg._replace(counter=counter))
 
     def write_mcr(self, value: int) -> None:
         """PWM1MCR (UM10360 24.6.4): only MR0R and the (unwired) interrupt bits."""
@@ -345,8 +241,10 @@ class Pwm1:
                 f"PWM1MCR {value:#x}: only MR0 reset and interrupt bits are modelled"
             )
         self._sync()
+        self._mcr = value & U32_MASK
         seg = _advance(self._seg, self._clock.now)
-        self._replace_segment(seg._replace(mcr=value & U32_MASK))
+        counter = seg.counter._replace(mr0_reset=bool(value & MCR_MR0_RESET))
+        self._replace_segment(seg._replace(counter=counter))
 
     def write_mr(self, register: int, value: int) -> None:
         """PWM1MRn (UM10360 24.6.7): shadowed in PWM mode, direct otherwise (PWM counts)."""
@@ -355,13 +253,12 @@ class Pwm1:
         self._sync()
         value &= U32_MASK
         self._shadow[register] = value
-        if self._seg.pwm_mode:
+        if self._seg.counter.pwm_mode:
             return
         seg = _advance(self._seg, self._clock.now)
-        if seg.match[register] == value:
+        if seg.counter.match[register] == value:
             return
-        match = (*seg.match[:register], value, *seg.match[register + 1 :])
-        self._replace_segment(seg._replace(match=match))
+        self._replace_segment(seg._replace(counter=seg.counter.with_match(register, value)))
         self._emit(MatchValuesTookEffect(self._clock.now, MappingProxyType({register: value})))
 
     def write_ler(self, value: int) -> None:
@@ -390,20 +287,20 @@ class Pwm1:
     def read_tc(self) -> int:
         """PWM1TC now, computed from the clock (PWM counts)."""
         self._sync()
-        return _advance(self._seg, self._clock.now).tc
+        return _advance(self._seg, self._clock.now).counter.tc
 
     def read_pc(self) -> int:
         """PWM1PC now (PCLK periods into the current count)."""
         self._sync()
-        return _advance(self._seg, self._clock.now).pc
+        return _advance(self._seg, self._clock.now).counter.pc
 
     def read_pr(self) -> int:
         """PWM1PR."""
-        return self._seg.pr
+        return self._seg.counter.pr
 
     def read_mcr(self) -> int:
         """PWM1MCR."""
-        return self._seg.mcr
+        return self._mcr
 
     def read_mr(self, register: int) -> int:
         """PWM1MRn: the last value written (the shadow), PWM counts."""
@@ -431,12 +328,12 @@ class Pwm1:
     def match_value(self, register: int) -> int:
         """The effective (latched) MRn now, PWM counts."""
         self._sync()
-        return self._seg.match[register]
+        return self._seg.counter.match[register]
 
     def match_values(self) -> dict[int, int]:
         """Effective MR0..MR6 now, PWM counts."""
         self._sync()
-        return dict(enumerate(self._seg.match))
+        return dict(enumerate(self._seg.counter.match))
 
     def output_level(self, channel: int, cycle: int) -> bool:
         """Pin level of PWM1.``channel`` at ``cycle`` (from the last register change on,
@@ -447,7 +344,8 @@ class Pwm1:
         if not self.enabled_mask() >> channel & 1:
             return False
         seg = self._segment_for(cycle)
-        return _level_after(seg, channel, _counts_at(seg, cycle))
+        counter = seg.counter
+        return counter.level_after(channel, counter.counts_at(cycle), bool(seg.high >> channel & 1))
 
     def pulse_width_counts(self, channel: int) -> int:
         """High time per cycle the effective MRn and MR0 give in PWM mode, PWM counts.
@@ -455,18 +353,19 @@ class Pwm1:
         0 for MRn = 0 or MRn = MR0, a whole period for MRn > MR0. PCR and TCR are not
         considered (see :meth:`output_level` for the pin)."""
         self._sync()
-        return _pulse_counts(self._seg, channel)
+        return self._seg.counter.pulse_counts(channel)
 
     def pulse_width_us(self, channel: int) -> Fraction:
         """:meth:`pulse_width_counts` in microseconds, exact (counts x (PR + 1) / 25)."""
         self._sync()
-        counts = _pulse_counts(self._seg, channel) * (self._seg.pr + 1)
+        counter = self._seg.counter
+        counts = counter.pulse_counts(channel) * (counter.pr + 1)
         return Fraction(counts, _COUNTS_PER_US)
 
     def period_cycles(self) -> int:
         """Length of a PWM cycle with the effective MR0, CPU cycles."""
         self._sync()
-        return _period(self._seg) * (self._seg.pr + 1) * PCLK_DIVIDER
+        return self._seg.counter.period_cycles()
 
     def next_cycle_start(self, after: int | None = None) -> int | None:
         """CPU cycle of the first cycle start (match-0 event) after ``after`` (default now).
@@ -474,7 +373,7 @@ class Pwm1:
         None while the counter is stopped. Includes a pending latch's new MR0."""
         self._sync()
         cycle = self._clock.now if after is None else after
-        return _next_start_after(self._segment_for(cycle), cycle)
+        return self._segment_for(cycle).counter.next_start_after(cycle)
 
     # ------------------------------------------------------------ reset
 
@@ -482,14 +381,14 @@ class Pwm1:
         """System reset: every register back to 0 (UM10360 24.6); reports what changes."""
         self._sync()
         now = self._clock.now
-        seg = _advance(self._seg, now)
-        if seg.counting:
-            self._emit(CounterStopped(now, seg.tc))
-        if seg.pwm_mode:
+        counter = _advance(self._seg, now).counter
+        if counter.counting:
+            self._emit(CounterStopped(now, counter.tc))
+        if counter.pwm_mode:
             self._emit(PwmModeChanged(now, False))
         if self.enabled_mask():
             self._emit(OutputsEnabledChanged(now, 0))
-        changed = {n: 0 for n, value in enumerate(seg.match) if value}
+        changed = {n: 0 for n, value in enumerate(counter.match) if value}
         if changed:
             self._emit(MatchValuesTookEffect(now, MappingProxyType(changed)))
         self._cancel_latch()
@@ -511,39 +410,28 @@ class Pwm1:
         again), so the counter there is known without :func:`_advance`: TC holds MR0 (the
         value that matched), PC is 0 (a count boundary), the anchor is a match, and the
         flip-flops are what this cycle start sets with the new values (UM10360 24.5.1)."""
-        seg = self._seg
-        ler, shadow, matched = self._ler, self._shadow, seg.match[0]
-        match = tuple(shadow[n] if ler >> n & 1 else value for n, value in enumerate(seg.match))
+        counter = self._seg.counter
+        ler, shadow, matched = self._ler, self._shadow, counter.match[0]
+        match = tuple(shadow[n] if ler >> n & 1 else value for n, value in enumerate(counter.match))
         high = 0
         for channel in CHANNELS:
-            if match[channel] not in (0, matched):
+            if output_sets(match[channel], matched):
                 high |= 1 << channel
-        return _Segment(
-            cycle=cycle,
-            tc=matched,
-            pc=0,
-            at_match=True,
-            high=high,
-            match=match,
-            pr=seg.pr,
-            mcr=seg.mcr,
-            pwm_mode=seg.pwm_mode,
-            counting=seg.counting,
-        )
+        return _Segment(counter.matched_at(cycle, match), high)
 
     def _sync(self) -> None:
         """Apply a latch whose cycle start has come (the clock event may not have run yet)."""
         cycle = self._latch_cycle
         if cycle is None or cycle > self._clock.now:
             return
-        old = self._seg.match
+        old = self._seg.counter.match
         self._seg = self._latched(cycle)
         self._ler = 0
         self._history_from = cycle
         self._cancel_latch()
         if not self._observers:
             return
-        changed = {n: v for n, v in enumerate(self._seg.match) if v != old[n]}
+        changed = {n: v for n, v in enumerate(self._seg.counter.match) if v != old[n]}
         if changed:
             self._emit(MatchValuesTookEffect(cycle, MappingProxyType(changed)))
 
@@ -554,9 +442,9 @@ class Pwm1:
 
     def _plan_latch(self) -> None:
         """Schedule the one clock event of the next cycle start if a latch is pending."""
-        seg = self._seg
-        pending = self._ler and seg.counting and seg.pwm_mode
-        cycle = _next_start_after(seg, self._clock.now) if pending else None
+        counter = self._seg.counter
+        pending = self._ler and counter.counting and counter.pwm_mode
+        cycle = counter.next_start_after(self._clock.now) if pending else None
         if cycle == self._latch_cycle:
             return
         self._cancel_latch()

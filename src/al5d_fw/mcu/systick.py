@@ -15,7 +15,7 @@ STCALIB 0x000F423F (10 ms at 100 MHz, as UM10360 Table 23.5.4 gives it).
 from __future__ import annotations
 
 from al5d_fw.clock import Clock
-from al5d_fw.mcu.clocking import UnsupportedConfigurationError
+from al5d_fw.mcu.clocking import CYCLES_PER_MS, UnsupportedConfigurationError
 
 CTRL_ENABLE = 1 << 0
 CTRL_TICKINT = 1 << 1
@@ -25,7 +25,7 @@ _CTRL_BITS = CTRL_ENABLE | CTRL_TICKINT | CTRL_CLKSOURCE
 _LOAD_MASK = 0x00FF_FFFF
 STCALIB_RESET = 0x000F_423F
 
-FREERTOS_LOAD = 100_000_000 // 1_000 - 1
+FREERTOS_LOAD = CYCLES_PER_MS - 1
 """configCPU_CLOCK_HZ / configTICK_RATE_HZ - 1 (100 MHz, 1 kHz)."""
 FREERTOS_CTRL = CTRL_CLKSOURCE | CTRL_TICKINT | CTRL_ENABLE
 

@@ -13,6 +13,8 @@ Laid out like the kernel sources, to be read side by side with them:
   :class:`~al5d_fw.rtos.kernel.Kernel`, the entry point.
 - :mod:`~al5d_fw.rtos.calls`, :mod:`~al5d_fw.rtos.trace`: how task code and trace sinks talk
   to the kernel.
-- :mod:`~al5d_fw.rtos.scenario`, :mod:`~al5d_fw.rtos.replay`: the real-kernel oracle's
-  scenario format and its replay on the model (``al5d-fw rtos-replay``).
+
+The real-kernel oracle's scenario format and its replay on the model (``al5d-fw rtos-replay``)
+are :mod:`al5d_fw.oracle`, which sits above the kernel. ``al5d_fw.rtos.scenario`` and
+``al5d_fw.rtos.replay`` are deprecated aliases of it, kept for one release.
 """

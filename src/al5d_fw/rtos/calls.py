@@ -14,6 +14,8 @@ import enum
 from collections.abc import Generator
 from typing import Any
 
+from al5d_fw.errors import Al5dError
+
 
 class Signal(enum.Enum):
     """What a kernel-side generator tells the dispatcher when it pauses."""
@@ -51,11 +53,11 @@ TaskBody = Generator[KernelCall, Any, None]
 """A task function: yields kernel calls, receives their results, never returns."""
 
 
-class KernelAssertError(AssertionError):
+class KernelAssertError(Al5dError, AssertionError):
     """The model's configASSERT: API misuse, named by task and call; the kernel stays intact."""
 
 
-class ZeroTimeLoopError(RuntimeError):
+class ZeroTimeLoopError(Al5dError, RuntimeError):
     """Task code kept calling the kernel without virtual time advancing (a livelock).
 
     Kernel code takes no time in the model, so a task that only yields, or a scenario task
@@ -63,5 +65,5 @@ class ZeroTimeLoopError(RuntimeError):
     """
 
 
-class SchedulerNotRunningError(RuntimeError):
+class SchedulerNotRunningError(Al5dError, RuntimeError):
     """An operation that needs a started scheduler was asked for before vTaskStartScheduler."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.rtos.config import FreeRTOSConfig
 
 BYTE_ALIGNMENT = 8
@@ -46,7 +47,7 @@ address. It only moves the addresses returned; free-byte figures do not depend o
 _WORD = 4
 
 
-class HeapAssertError(AssertionError):
+class HeapAssertError(Al5dError, AssertionError):
     """The model's configASSERT: vPortFree of an address that is not a live allocation."""
 
 

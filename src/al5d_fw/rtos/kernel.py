@@ -1,14 +1,17 @@
 """The kernel as the ARM_CM3 port runs it: PendSV, SysTick, interrupts and CPU time.
 
 :class:`Kernel` is the public entry point: create objects and tasks, start the scheduler,
-then :meth:`Kernel.run_until` a CPU cycle. Kernel code takes no virtual time; a task spends
-time only in :meth:`Kernel.compute` and the idle task waits for the next event. Interrupts are
-events on the clock; a PendSV requested by any interrupt runs when the last interrupt of
-that instant has returned (tail-chaining), as on the Cortex-M3.
+then :meth:`Kernel.run_until` a CPU cycle. The clock's loop (:meth:`al5d_fw.clock.Clock.run`)
+moves time; the kernel is its processor: it handles the events and runs the running task's
+code between them. Kernel code takes no virtual time; a task spends time only in
+:meth:`Kernel.compute` and the idle task waits for the next event. Interrupts are events on
+the clock; a PendSV requested by any interrupt runs when the last interrupt of that instant
+has returned (tail-chaining), as on the Cortex-M3.
 
 Fast-forward: a SysTick that can only count (on time, no task due, no time slice, no pending
-yield, no other event before it) is processed in a batch with the ones after it. The event stream
-is the same as when every tick is stepped.
+yield, no other event before it, before the run's end) counts the ones after it in one batch.
+The event stream is the same as when every tick is stepped. :meth:`Kernel.next_activity`
+tells the board's waits where the next thing that does more than count happens.
 
 Example (a task fed by an ISR)::
 
@@ -91,6 +94,7 @@ class Kernel(TaskKernel):
         self._cycles_per_tick = config.cycles_per_tick
         self._systick_event = Event(0, RANK_SYSTICK, -1, self._systick)
         self.timer_task: TCB | None = None
+        self.clock.attach(self)
 
     # ------------------------------------------------------ object creation
 
@@ -282,11 +286,7 @@ class Kernel(TaskKernel):
         """Tail-chain the interrupts raised at this instant, then run a pending PendSV."""
         clock = self.clock
         self._tail_chaining = True
-        while True:
-            event = clock.peek()
-            if event is None or event.cycle != clock.now or event.rank > RANK_IRQ:
-                break
-            clock.pop()
+        while (event := clock.pop_simultaneous(RANK_IRQ)) is not None:
             event.action()
         self._tail_chaining = False
         if self.pendsv_pending:
@@ -299,13 +299,16 @@ class Kernel(TaskKernel):
         The timer runs freely: the next interrupt is due one period after this one was due,
         even when a critical section held this one back. Held back past that, the pending
         bit holds one interrupt only: the next is the first period boundary after now.
+        (With fast-forward an inert tick never gets here: :meth:`take` counts it and the
+        inert ones after it at once.)
         """
         clock = self.clock
+        now = clock.now
         event = self._systick_event
         period = self._cycles_per_tick
         due = event.cycle + period
-        if due <= clock.now:
-            due += ((clock.now - due) // period + 1) * period
+        if due <= now:
+            due += ((now - due) // period + 1) * period
         clock.reschedule(event, due)
         self.systicks += 1
         self.isr_depth += 1
@@ -319,7 +322,7 @@ class Kernel(TaskKernel):
 
     # ---------------------------------------------------------- dispatcher
 
-    def _run_task_code(self) -> None:
+    def resume(self) -> None:
         """Run pxCurrentTCB's zero-time code until the running task consumes time."""
         while True:
             tcb = self.current
@@ -340,59 +343,61 @@ class Kernel(TaskKernel):
     def run_until(self, cycle: int) -> None:
         """Run until the clock reaches ``cycle``; events at ``cycle`` itself have not run.
 
-        After an event the running task's code resumes only when it has something to do:
-        another task was selected, or its CPU time is used up (``remaining_cycles`` 0). A
-        task still computing (in ``_consume_gen``) would only yield Signal.CONSUME again, so
-        resuming it changes nothing. Nor does resuming the idle task when
-        :meth:`_idle_only_waits`: its loop would only set ``remaining_cycles`` back to None
-        and wait again, so that is done here. After a fast-forwarded batch every task but
-        such a waiting idle task resumes, as before the batch existed.
+        The clock's loop (:meth:`Clock.run`) runs the events; the kernel is its processor
+        (the methods below): between events it runs the running task's zero-time code.
         """
         if not self.scheduler_running:
             raise SchedulerNotRunningError("call start_scheduler() first")
-        clock = self.clock
-        systick = self._systick_event
-        resume = True
-        while True:
-            if resume:
-                self._run_task_code()
-            tcb = self.current
-            assert tcb is not None
-            remaining = tcb.remaining_cycles
-            if remaining is None:
-                end = None
-                due = cycle - 1
-            else:
-                end = clock.now + remaining
-                due = end if end < cycle else cycle - 1
-            event = None if self.critical_nesting else clock.pop_due(due)
-            if event is not None:
-                if (
-                    event is systick
-                    and self.fast_forward
-                    and self.next_task_unblock_time - self.tick_count > 1  # no task wakes
-                    and self._fast_forward_ticks(tcb, cycle, end)
-                ):
-                    resume = tcb.remaining_cycles is not None
-                    continue
-                tcb.remaining_cycles = 0 if end is None else end - clock.now
-                event.action()
-                if self.current is not tcb:
-                    resume = True
-                elif end is None and self._idle_only_waits(tcb):
-                    tcb.remaining_cycles = None
-                    resume = False
-                else:
-                    resume = tcb.remaining_cycles == 0
-            elif end is not None and end < cycle:
-                clock.advance(end)
-                tcb.remaining_cycles = 0
-                resume = True
-            else:
-                if end is not None:
-                    tcb.remaining_cycles = end - cycle
-                clock.advance(cycle)
-                return
+        self.clock.run(cycle)
+
+    # ------------------------------------------------- the clock's processor
+
+    def due(self, now: int) -> int | None:
+        """The cycle the running task's computation ends; None while it waits (idle)."""
+        tcb = self.current
+        assert tcb is not None
+        remaining = tcb.remaining_cycles
+        return None if remaining is None else now + remaining
+
+    def masked(self) -> bool:
+        """Inside a critical section: interrupts wait."""
+        return self.critical_nesting > 0
+
+    def take(self, event: Event, now: int, end: int | None) -> bool:
+        """An event interrupts the running task at now: it keeps the cycles left (a waiting
+        idle task's wait ends with the event), then the event's action runs; with
+        fast-forward, an inert SysTick and the inert ones after it are counted in one batch
+        instead (:meth:`_fast_forward_ticks`).
+
+        Afterwards the task's code resumes only when it has something to do: another task
+        was selected, or its CPU time is used up (``remaining_cycles`` 0). A task still
+        computing (in ``_consume_gen``) would only yield Signal.CONSUME again, so resuming
+        it changes nothing. Nor does resuming the idle task when :meth:`_idle_only_waits`:
+        its loop would only set ``remaining_cycles`` back to None and wait again, so that is
+        done here."""
+        tcb = self.current
+        assert tcb is not None
+        tcb.remaining_cycles = 0 if end is None else end - now
+        if (
+            event is self._systick_event
+            and self.fast_forward
+            and self.next_task_unblock_time - self.tick_count > 1  # no task wakes
+            and self._fast_forward_ticks(tcb, now, end)
+        ):
+            return tcb.remaining_cycles == 0
+        event.action()
+        if self.current is not tcb:
+            return True
+        if end is None and self._idle_only_waits(tcb):
+            tcb.remaining_cycles = None
+            return False
+        return tcb.remaining_cycles == 0
+
+    def elapse(self, now: int, end: int) -> None:
+        """Time moved to ``now`` while the running task computes: ``end - now`` cycles left."""
+        tcb = self.current
+        assert tcb is not None
+        tcb.remaining_cycles = end - now
 
     def run_for_ticks(self, ticks: int) -> None:
         """Run ``ticks`` more tick periods of virtual time."""
@@ -409,38 +414,83 @@ class Kernel(TaskKernel):
             and self.ready_lists[IDLE_PRIORITY].length <= 1
         )
 
-    def _fast_forward_ticks(self, tcb: TCB, limit: int, end: int | None) -> bool:
-        """Count a batch of inert SysTicks at once (the first one popped already).
-
-        Inert: on time (not held back), no task wakes (xNextTaskUnblockTime), no tick wrap,
-        no time slice, nothing pending, no other event (the SysTick is popped, so
-        :meth:`Clock.peek` is the next other one), and the running task neither ends its
-        computation nor, as the idle task, has deleted tasks to free or another priority-0
-        task to yield to.
-
-        False when the popped SysTick is not inert: the caller then runs it. A computing
-        task is left with the cycles after the batch; the idle task keeps waiting unless
-        its loop has something to do.
-        """
-        clock = self.clock
-        event = self._systick_event
-        if event.cycle != clock.now:  # held back by a critical section: stepped
-            return False
+    def _inert_ticks(self, tcb: TCB) -> int:
+        """How many SysTicks from the next one on only count, ``tcb`` running (0: the next
+        does more): no task wakes (xNextTaskUnblockTime), no tick wrap, no time slice,
+        nothing pending, and ``tcb``, if it is the idle task, has no deleted task to free."""
         tick = self.tick_count
         count = self.next_task_unblock_time - tick - 1
         if TICK_MASK - tick < count:
             count = TICK_MASK - tick
         if count <= 0 or self.scheduler_suspended or self.yield_pending or self.pendsv_pending:
-            return False
+            return 0
         idle = tcb is self.idle_task
         if self.ready_lists[tcb.priority].length > 1 and (self.config.use_time_slicing or idle):
-            return False
+            return 0
         if idle and self.tasks_deleted:
+            return 0
+        return count
+
+    def next_activity(self) -> int | None:
+        """The cycle of the next thing that changes more than the tick count: the end of the
+        running task's computation, a clock event other than the SysTick, or the first
+        SysTick that is not inert (:meth:`_inert_ticks`); None if nothing ever will.
+
+        Between two activities the board's state changes only by the ticks counted (and
+        the registers computed from the clock: TC, STCURR), stepped or fast-forwarded."""
+        cycles = [self.computation_end(), self.next_event(), self.next_active_tick()]
+        return min((cycle for cycle in cycles if cycle is not None), default=None)
+
+    def computation_end(self) -> int | None:
+        """The cycle the running task's computation ends, or None while it waits (idle);
+        now if its code is due to run before anything else."""
+        tcb = self.current
+        if tcb is None or tcb.remaining_cycles is None:
+            return None
+        return self.clock.now + tcb.remaining_cycles
+
+    def next_event(self) -> int | None:
+        """The cycle of the next clock event other than the SysTick, or None."""
+        event = self.clock.next_except(self._systick_event)
+        return None if event is None else event.cycle
+
+    def next_active_tick(self) -> int | None:
+        """The cycle of the first SysTick that does more than count (wakes a task, slices
+        time, wraps the tick, runs a pending yield), or None when no SysTick is due."""
+        systick = self._systick_event
+        tcb = self.current
+        if not self.scheduler_running or systick.cancelled or tcb is None:
+            return None
+        if systick.cycle < self.clock.now:  # held back by a critical section
+            return self.clock.now
+        return systick.cycle + self._inert_ticks(tcb) * self._cycles_per_tick
+
+    def _fast_forward_ticks(self, tcb: TCB, now: int, end: int | None) -> bool:
+        """Count a batch of inert SysTicks at once (the first one is due at ``now``), ``tcb``
+        running, its computation due at ``end`` (None: the idle task waits).
+
+        Inert: on time (not held back), no task wakes (xNextTaskUnblockTime), no tick wrap,
+        no time slice, nothing pending, no other event (:meth:`Clock.next_except`), before
+        the clock's horizon, and ``tcb`` neither ends its computation nor, as the idle task,
+        has deleted tasks to free or another priority-0 task to yield to. Each
+        tick is traced at its own cycle; the next SysTick is due one period after the last.
+
+        False when this SysTick is not inert: the caller then runs it. A computing task
+        keeps its end; the idle task keeps waiting (``remaining_cycles`` None) unless its
+        loop has something to do.
+        """
+        clock = self.clock
+        event = self._systick_event
+        if event.cycle != now:  # held back by a critical section: stepped
+            return False
+        count = self._inert_ticks(tcb)
+        if count <= 0:
             return False
         cycles_per_tick = self._cycles_per_tick
         first = event.cycle
+        limit = clock.horizon
         bound = limit - 1 if end is None or end > limit - 1 else end
-        other = clock.peek()
+        other = clock.next_except(event)
         if other is not None and other.cycle <= bound:
             bound = other.cycle - 1
         batch = (bound - first) // cycles_per_tick + 1
@@ -451,17 +501,13 @@ class Kernel(TaskKernel):
         last = first + (count - 1) * cycles_per_tick
         if self.trace is not None:
             for index in range(count):
-                clock.now = first + index * cycles_per_tick
                 self.systicks += 1
                 self.tick_count += 1
-                self.emit("tick", {"switch_requested": 0})
+                self.emit("tick", {"switch_requested": 0}, first + index * cycles_per_tick)
         else:
             self.systicks += count
             self.tick_count += count
-        clock.now = last
         clock.reschedule(event, last + cycles_per_tick)
-        if end is not None:
-            tcb.remaining_cycles = end - last
-        elif not self._idle_only_waits(tcb):
-            tcb.remaining_cycles = 0  # the idle task's loop has work: it runs, as after any event
+        if end is None and self._idle_only_waits(tcb):
+            tcb.remaining_cycles = None
         return True

@@ -100,14 +100,15 @@ class TaskKernel:
 
     # ------------------------------------------------------------------ tracing
 
-    def emit(self, kind: str, data: dict[str, object]) -> None:
-        """Send one event to the sink (callers test ``self.trace`` first)."""
+    def emit(self, kind: str, data: dict[str, object], cycle: int | None = None) -> None:
+        """Send one event to the sink (callers test ``self.trace`` first); ``cycle``: when
+        it happened, if not now (a batch of fast-forwarded ticks)."""
         assert self.trace is not None
         current = self.current
         self.trace(
             TraceEvent(
                 kind,
-                self.clock.now,
+                self.clock.now if cycle is None else cycle,
                 self.systicks,
                 current.name if current is not None else None,
                 data,
@@ -801,6 +802,11 @@ class TaskKernel:
         if container is self.tasks_waiting_termination or container is None:
             return TaskState.DELETED
         return TaskState.READY
+
+    def waits_forever(self, task: TCB) -> bool:
+        """The task is in xSuspendedTaskList: suspended, or blocked with no timeout
+        (portMAX_DELAY with INCLUDE_vTaskSuspend): only another task or an ISR can wake it."""
+        return task.generic_item.container is self.suspended_list
 
     def stack_high_water_mark(self, task: TCB | None = None) -> int:
         """uxTaskGetStackHighWaterMark in words, from the stack profile.

@@ -22,7 +22,9 @@ from pathlib import Path
 from typing import cast, get_args
 
 from al5d_fw.board import CYCLES_PER_MS
+from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.common import CENTI, GRIP_MAX, JOINT_RANGES_CD, L0, L1, L2, L3, L4
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.fixed_point import (
     ConfigError,
     KinematicsConfig,
@@ -31,7 +33,6 @@ from al5d_fw.firmware.fixed_point import (
     with_c,
     with_profile,
 )
-from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.fixmath import ATAN_PROFILES, SINE_PROFILES
 from al5d_fw.fixmath.c_int import INT32_MIN
 from al5d_fw.host import ProgramFileError, load_program
@@ -98,7 +99,7 @@ CONDITIONS = ("idle", "led on", "led off", "pwm on", "pwm off", "replies >= N", 
 """The vocabulary of ``until`` (N a whole number, NAME a MessageId name)."""
 
 
-class ScenarioError(ValueError):
+class ScenarioError(Al5dError, ValueError):
     """A scenario that cannot be loaded or run: ``str()`` is ``source:line: reason``."""
 
     def __init__(self, source: str, line: int, reason: str) -> None:

@@ -17,14 +17,13 @@ from collections import Counter
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Never
-
-from tqdm import tqdm
+from typing import Protocol
 
 from al5d_fw import __version__
 from al5d_fw.board import CYCLES_PER_MS, Board
+from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.kinematic import Kinematics
-from al5d_fw.firmware.main import DEFAULT_CONFIG, FirmwareConfig, FirmwareStartError
+from al5d_fw.firmware.main import FirmwareStartError
 from al5d_fw.protocol import Rejection, WireProfile
 from al5d_fw.protocol.profile import UNSCALED
 from al5d_fw.scenario.format import (
@@ -133,7 +132,7 @@ def planned_end(scenario: Scenario) -> int:
 
 def condition_check(condition: Condition, board: Board) -> Callable[[], bool]:
     """Whether ``condition`` holds on ``board``, replies counted from now on: chosen once
-    per ``until``, called every ms."""
+    per ``until``, called every ms where something happened."""
     if condition.kind == "idle":
         return board.idle
     if condition.kind == "led":
@@ -149,6 +148,40 @@ def condition_check(condition: Condition, board: Board) -> Callable[[], bool]:
     )
 
 
+class ProgressBar(Protocol):
+    """What the runner needs of a tqdm bar (ms of virtual time)."""
+
+    total: float | None
+    n: float
+
+    def update(self, n: float = 1) -> bool | None: ...
+
+
+class _NoBar:
+    """The bar when none is shown (tqdm is then not even imported)."""
+
+    def __init__(self, total: int) -> None:
+        self.total: float | None = total
+        self.n: float = 0
+
+    def update(self, n: float = 1) -> bool | None:
+        self.n += n
+        return None
+
+
+@contextlib.contextmanager
+def _progress(scenario: Scenario, show: bool) -> Iterator[ProgressBar]:
+    """A tqdm bar over virtual time on stderr if ``show``, else a silent counter."""
+    total = planned_end(scenario) // CYCLES_PER_MS
+    if not show:
+        yield _NoBar(total)
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit="ms", desc=scenario.name, file=sys.stderr, leave=False) as bar:
+        yield bar
+
+
 class _Player:
     """Applies the actions of one scenario to one board, advancing the progress bar."""
 
@@ -157,7 +190,7 @@ class _Player:
         scenario: Scenario,
         board: Board,
         recorder: TraceRecorder,
-        bar: tqdm[Never],
+        bar: ProgressBar,
         slice_cycles: int,
     ) -> None:
         self.scenario = scenario
@@ -211,6 +244,8 @@ class _Player:
         self.cursor = self.board.now
 
     def until(self, action: Action, step: Until) -> None:
+        """Check the condition every ms, skipping the ms where nothing happened
+        (Board.next_check: the condition cannot have changed there)."""
         board = self.board
         holds = condition_check(step.condition, board)
         deadline = board.now + step.timeout
@@ -219,7 +254,7 @@ class _Player:
                 timeout = step.timeout // CYCLES_PER_MS
                 reason = f"until {step.condition.text}: not reached within {timeout} ms"
                 raise self.error(action.line, f"{reason} (at {describe_cycle(board.now)})")
-            self.advance(min(deadline, board.now + CYCLES_PER_MS))
+            self.advance(min(deadline, board.next_check(CYCLES_PER_MS)))
         self.recorder.host_action(board.now, f"until {step.condition.text}: met")
 
 
@@ -291,14 +326,7 @@ def run_scenario(
     show = progress and sys.stderr.isatty()
     with (
         _sink(trace_path, header) as writer,
-        tqdm(
-            total=planned_end(scenario) // CYCLES_PER_MS,
-            unit="ms",
-            desc=scenario.name,
-            file=sys.stderr,
-            disable=not show,
-            leave=False,
-        ) as bar,
+        _progress(scenario, show) as bar,
     ):
         recorder = TraceRecorder(
             _discard if writer is None else writer.write, verbose=verbose, profile=scenario.profile

@@ -9,11 +9,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from al5d_fw.mcu.clocking import CYCLES_PER_MS
+
 FORMAT_VERSION = 1
 """The text format's version (header line ``# format: 1``)."""
 
-CYCLES_PER_TICK = 100_000
-"""CPU cycles per SysTick (1 ms at 100 MHz), the diff's unit of comparison."""
+CYCLES_PER_TICK = CYCLES_PER_MS
+"""CPU cycles per SysTick (1 ms at 100 MHz), the trace's tick column and the diff's unit of
+comparison."""
+
+TICK_DIGITS = len(str(CYCLES_PER_TICK)) - 1
+"""The tick column is the cycle column without its last TICK_DIGITS digits."""
+if 10**TICK_DIGITS != CYCLES_PER_TICK:
+    raise ImportError(f"the trace format needs 10**k cycles per tick, not {CYCLES_PER_TICK}")
 
 BOARD_KINDS = frozenset({"pwm", "pwm_enable", "pwm_counter", "led", "rx", "tx", "reset"})
 """Kinds recorded from the board's own events."""
@@ -51,7 +59,7 @@ class TraceEvent:
 
     @property
     def tick(self) -> int:
-        """SysTicks (ms) since power-on: ``cycle // 100_000``."""
+        """SysTicks (ms) since power-on: ``cycle // CYCLES_PER_TICK``."""
         return self.cycle // CYCLES_PER_TICK
 
     def get(self, name: str) -> str:

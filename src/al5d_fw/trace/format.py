@@ -23,7 +23,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, NoReturn, Self
 
-from al5d_fw.trace.events import CYCLES_PER_TICK, FORMAT_VERSION, TraceEvent
+from al5d_fw.errors import Al5dError
+from al5d_fw.trace.events import CYCLES_PER_TICK, FORMAT_VERSION, TICK_DIGITS, TraceEvent
 
 MAGIC_LINE = "# al5d-fw trace"
 """The first line of every trace."""
@@ -54,7 +55,7 @@ _HEADER_VALUE = re.compile(r"[!-~]([ -~]*[!-~])?")
 """Printable ASCII, not empty, no space at either end."""
 
 
-class TraceFormatError(ValueError):
+class TraceFormatError(Al5dError, ValueError):
     """A trace file that does not follow the format; the message names the file and line."""
 
     def __init__(self, path: Path | str, line: int, reason: str) -> None:
@@ -456,11 +457,11 @@ class _Parser:
         bodies, body_of, last = self._bodies, self._body, self.last_cycle
         for line in lines:
             tick_text, cycle_text, body = line.split(" ", 2)
-            # The tick is the cycle without its last five digits (CYCLES_PER_TICK = 10**5);
-            # no leading zeros. Written out in both loops: this is the reader's hot path.
+            # The tick is the cycle without its last TICK_DIGITS digits; no leading zeros.
+            # Written out in both loops: this is the reader's hot path.
             if (
                 not cycle_text.isdigit()
-                or tick_text != (cycle_text[:-5] or "0")
+                or tick_text != (cycle_text[:-TICK_DIGITS] or "0")
                 or (cycle_text[0] == "0" and cycle_text != "0")
             ):
                 raise ValueError(_time_problem(tick_text, cycle_text))
@@ -480,7 +481,7 @@ class _Parser:
             tick_text, cycle_text, body = line.split(" ", 2)
             if (
                 not cycle_text.isdigit()
-                or tick_text != (cycle_text[:-5] or "0")
+                or tick_text != (cycle_text[:-TICK_DIGITS] or "0")
                 or (cycle_text[0] == "0" and cycle_text != "0")
             ):
                 raise ValueError(_time_problem(tick_text, cycle_text))

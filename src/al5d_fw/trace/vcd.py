@@ -41,8 +41,10 @@ from vcd import VCDWriter
 from vcd.writer import Variable
 
 from al5d_fw import __version__
-from al5d_fw.mcu.clocking import CCLK_HZ, PCLK_DIVIDER, PCLK_HZ, U32_MASK
+from al5d_fw.errors import Al5dError
+from al5d_fw.mcu.clocking import CCLK_HZ, PCLK_HZ, U32_MASK
 from al5d_fw.mcu.pwm import CHANNELS
+from al5d_fw.mcu.pwm_counter import output_sets, reset_counter
 from al5d_fw.mcu.uart import DIVISORS_57600, FRAME_BITS
 from al5d_fw.trace.events import TraceEvent
 from al5d_fw.trace.format import HEADER_KEYS, TraceHeader, TraceReader
@@ -54,7 +56,6 @@ SCOPE = "al5d"
 PIN_NAMES = tuple(f"pwm{channel}" for channel in CHANNELS)
 BUS_NAMES = tuple(f"mr{register}" for register in range(7))
 
-_WRAP = 1 << 32
 _ALL_CHANNELS = sum(1 << channel for channel in CHANNELS)
 _PROGRESS_EVERY = 4096
 """Events between two progress bar updates."""
@@ -69,7 +70,7 @@ EdgeSink = Callable[[int, int, bool], None]
 """Called with (cycle, channel 1..6, new pin level) for every pin change, in time order."""
 
 
-class VcdExportError(ValueError):
+class VcdExportError(Al5dError, ValueError):
     """A trace that cannot be exported; the message names the file and the event."""
 
 
@@ -96,14 +97,15 @@ def _field_int(event: TraceEvent, name: str, low: int, high: int) -> int:
 class PwmPins:
     """The six PWM1 output pins rebuilt from trace events, edges computed arithmetically.
 
-    Follows :mod:`al5d_fw.mcu.pwm` (UM10360 ch. 24, single edge) with PR = 0 and MCR = MR0R,
-    what PWM_Init writes (the trace records neither): TC counts every 4 CPU cycles; in PWM
-    mode a cycle start (match-0 event) comes every MR0 counts and sets a channel's flip-flop
-    unless its match value is 0 or the MR0 that matched; the flip-flop clears when TC reaches
-    the match value (never for a value above MR0); a pin is its flip-flop while the counter
-    is in PWM mode and the channel is enabled in PCR. A mode change clears the flip-flops;
-    a stopped counter holds them. A ``pwm`` event while counting in PWM mode is a latch,
-    hence a cycle start: the model re-synchronises its grid there.
+    The counter is :mod:`al5d_fw.mcu.pwm`'s own model, :class:`PwmCounter` (UM10360 ch. 24,
+    single edge), with PR = 0 and MCR = MR0R, what PWM_Init writes (the trace records
+    neither): TC counts every 4 CPU cycles; in PWM mode a cycle start (match-0 event) comes
+    every MR0 counts and sets a channel's flip-flop unless its match value is 0 or the MR0
+    that matched; the flip-flop clears when TC reaches the match value (never for a value
+    above MR0); a pin is its flip-flop while the counter is in PWM mode and the channel is
+    enabled in PCR. A mode change clears the flip-flops; a stopped counter holds them. A
+    ``pwm`` event while counting in PWM mode is a latch, hence a cycle start: the model
+    re-synchronises its grid there.
 
     Feed the events in order to :meth:`apply` (other kinds are ignored); :meth:`advance`
     runs the pins on to a later cycle.
@@ -111,14 +113,8 @@ class PwmPins:
 
     def __init__(self, on_edge: EdgeSink) -> None:
         self._on_edge = on_edge
-        self.match = [0] * 7
-        """Effective MR0..MR6, PWM counts."""
+        self._counter = reset_counter(0, mr0_reset=True)
         self._enabled = 0
-        self._pwm_mode = False
-        self._counting = False
-        self._anchor = 0
-        self._tc = 0
-        self._at_match = False
         self._matched = 0
         self._high = [False] * 7
         self._falls: list[int | None] = [None] * 7
@@ -127,50 +123,20 @@ class PwmPins:
         self._cycle = 0
         self._dirty: int | None = None
 
-    # ------------------------------------------------------------ counter arithmetic
-
-    def _after_match(self) -> int:
-        """TC after the count that follows a match-0 event (MR0R: 1 in PWM mode, else 0)."""
-        return 1 if self._pwm_mode else 0
-
-    def _base(self) -> int:
-        """TC "before" count 1 of the anchor: TC after count j (before a match) is base + j."""
-        return self._after_match() - 1 if self._at_match else self._tc
-
-    def _counts_to(self, value: int) -> int:
-        """Counts from the anchor until TC first equals ``value`` (>= 1)."""
-        return ((value - self._base() - 1) % _WRAP) + 1
-
-    def _period_counts(self) -> int:
-        """Counts from one match-0 event to the next."""
-        return 1 + ((self.match[0] - self._after_match()) % _WRAP)
+    @property
+    def match(self) -> tuple[int, ...]:
+        """Effective MR0..MR6, PWM counts."""
+        return self._counter.match
 
     def next_start(self) -> int | None:
         """CPU cycle of the first cycle start after the anchor; None while stopped."""
-        if not self._counting:
-            return None
-        return self._anchor + PCLK_DIVIDER * self._counts_to(self.match[0])
-
-    def _reanchor(self, cycle: int) -> None:
-        """Move the anchor to the last count boundary at or before ``cycle``."""
-        counts = (cycle - self._anchor) // PCLK_DIVIDER if self._counting else 0
-        if counts <= 0:
-            return
-        first = self._counts_to(self.match[0])
-        if counts < first:
-            self._tc = (self._base() + counts) & U32_MASK
-            self._at_match = False
-        else:
-            offset = (counts - first) % self._period_counts()
-            self._tc = self.match[0] if offset == 0 else self._after_match() + offset - 1
-            self._at_match = offset == 0
-        self._anchor += PCLK_DIVIDER * counts
+        return self._counter.first_start()
 
     # ------------------------------------------------------------ pins
 
     def _refresh(self, cycle: int) -> None:
         """Report every pin whose level changed at ``cycle``."""
-        mask = self._enabled if self._pwm_mode else 0
+        mask = self._enabled if self._counter.pwm_mode else 0
         for channel in CHANNELS:
             level = bool(mask >> channel & 1) and self._high[channel]
             if level != self._pins[channel]:
@@ -179,34 +145,29 @@ class PwmPins:
 
     def _plan(self) -> None:
         """Schedule each high flip-flop's clear and the next internal transition."""
-        limit = self._counts_to(self.match[0])
+        counter = self._counter
+        running = counter.counting and counter.pwm_mode
         for channel in CHANNELS:
-            fall = None
-            if self._counting and self._pwm_mode and self._high[channel]:
-                counts = self._counts_to(self.match[channel])
-                if counts < limit:
-                    fall = self._anchor + PCLK_DIVIDER * counts
-            self._falls[channel] = fall
-        start = self.next_start() if self._pwm_mode else None
+            count = counter.fall_count(channel) if running and self._high[channel] else None
+            self._falls[channel] = None if count is None else counter.count_cycle(count)
+        start = counter.first_start() if counter.pwm_mode else None
         due = [cycle for cycle in (start, *self._falls) if cycle is not None]
         self._due = min(due) if due else None
 
     def _start(self, cycle: int) -> None:
         """The cycle start (match-0 event) at ``cycle``: set the flip-flops (UM10360 24.5.1)."""
-        matched = self._matched = self.match[0]
-        self._anchor, self._tc, self._at_match = cycle, matched, True
+        counter = self._counter = self._counter.matched_at(cycle)
+        matched = self._matched = counter.match[0]
         for channel in CHANNELS:
-            self._high[channel] = self.match[channel] not in (0, matched)
+            self._high[channel] = output_sets(counter.match[channel], matched)
         self._plan()
         self._dirty = cycle
 
     def _skip(self, cycle: int) -> None:
         """With every output disabled no pin can change: jump to the last start <= cycle."""
-        start = self.next_start()
-        if start is None or start > cycle:
-            return
-        step = PCLK_DIVIDER * self._period_counts()
-        self._start(start + (cycle - start) // step * step)
+        start = self._counter.last_start_at(cycle)
+        if start is not None:
+            self._start(start)
 
     def _settle(self, before: int) -> None:
         """Report the pins of a cycle earlier than ``before`` whose changes are complete."""
@@ -258,41 +219,43 @@ class PwmPins:
         elif event.kind == "pwm_enable":
             self._enabled = _field_int(event, "mask", 0, 0xFF)
         else:
-            self._counter(cycle, _field_text(event, "action"), _field_int(event, "tc", 0, U32_MASK))
+            action = _field_text(event, "action")
+            self._counter_action(cycle, action, _field_int(event, "tc", 0, U32_MASK))
         self._plan()
         self._dirty = cycle
 
     def _set_match(self, cycle: int, register: int, value: int) -> None:
         """A match register took effect: a latch (at a cycle start) or a direct write."""
-        if self._counting and self._pwm_mode:
-            if not (self._anchor == cycle and self._at_match):
+        counter = self._counter
+        if counter.counting and counter.pwm_mode:
+            if not (counter.cycle == cycle and counter.at_match):
                 self._start(cycle)
-            self.match[register] = value
+            self._counter = self._counter.with_match(register, value)
             if register:
-                self._high[register] = value not in (0, self._matched)
+                self._high[register] = output_sets(value, self._matched)
         else:
-            self._reanchor(cycle)
-            self.match[register] = value
+            self._counter = counter.advance(cycle).with_match(register, value)
 
-    def _counter(self, cycle: int, action: str, tc: int) -> None:
+    def _counter_action(self, cycle: int, action: str, tc: int) -> None:
         """A pwm_counter event: TCR counter enable, reset or PWM mode changed."""
-        self._reanchor(cycle)
+        counter = self._counter.advance(cycle)
         if action in ("start", "stop"):
-            self._counting = action == "start"
-            self._anchor, self._tc = cycle, tc
-            self._at_match = tc == self.match[0]  # TC holds MR0 only at a match-0 event
+            started = action == "start"
+            at_match = tc == counter.match[0]  # TC holds MR0 only at a match-0 event
+            counter = counter._replace(counting=started, cycle=cycle, tc=tc, at_match=at_match)
         elif action == "reset":
-            self._anchor, self._tc, self._at_match = cycle, 0, False
+            counter = counter._replace(cycle=cycle, tc=0, at_match=False)
         elif action in ("pwm_on", "pwm_off"):
-            self._pwm_mode = action == "pwm_on"
+            counter = counter._replace(pwm_mode=action == "pwm_on")
             self._high = [False] * 7
         else:
             raise ValueError(f"pwm_counter action={action!r} is not start/stop/reset/pwm_on/off")
+        self._counter = counter
 
     def end_cycle(self) -> int:
         """Where a dump of the events so far should end: the next cycle start while the
         pins run, else the last cycle seen."""
-        start = self.next_start() if self._pwm_mode else None
+        start = self.next_start() if self._counter.pwm_mode else None
         return self._cycle if start is None else max(start, self._cycle)
 
 

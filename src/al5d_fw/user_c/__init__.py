@@ -7,9 +7,10 @@
   kinematics on the user's routines), :mod:`al5d_fw.user_c.shared` the file both processes
   map (the routine running, the arrays of batched calls), :mod:`al5d_fw.user_c.names` the
   header's names;
-- :mod:`al5d_fw.user_c.runtime`: the parent's side: the child's life, time budget and
-  failures (:class:`~al5d_fw.user_c.runtime.UserCodeError`), and the firmware's kinematics
-  linked with the user's routines;
+- :mod:`al5d_fw.user_c.runtime`: the parent's side: failures
+  (:class:`~al5d_fw.user_c.runtime.UserCodeError`) and the firmware's kinematics linked
+  with the user's routines; :mod:`al5d_fw.user_c.child` the child's life and time budget
+  (imported only for a configuration with C sources);
 - :mod:`al5d_fw.user_c.options`: the ``--config`` / ``--c`` / ``--cc`` / ``--cflags`` /
   ``--c-timeout`` options of the commands.
 

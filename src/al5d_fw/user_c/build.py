@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.fixed_point import CSource
 
 HEADER = "crosscheck.h"
@@ -48,7 +49,7 @@ _DIAGNOSTIC = re.compile(r"(^|\s)(fatal )?error:")
 """A compiler's error line (GCC, Clang: ``file:line:col: error: ...``)."""
 
 
-class BuildError(ValueError):
+class BuildError(Al5dError, ValueError):
     """The user's C cannot be built: no compiler, a failed compilation, a changed file."""
 
 

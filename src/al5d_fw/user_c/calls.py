@@ -11,8 +11,6 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any, Protocol
 
-import numpy as np
-
 from al5d_fw.firmware.common import JointAngles, Pose
 from al5d_fw.firmware.fixed_point import KinematicsConfig, Routines, cosine_of, port_routines
 from al5d_fw.firmware.kinematic import REASONS, Unreachable, inverse_kinematics
@@ -145,13 +143,13 @@ def _checked_atan2(fn: Callable[[int, int], int]) -> Callable[[int, int], int]:
     return atan2
 
 
-def _sqrt_of(fn: Callable[..., Any]) -> Callable[[np.float32], tuple[int, np.float32]]:
-    """The user's arm_sqrt_f32 as the port's routine: (status, float32 output); the output
-    is 0.0 unless the function writes it."""
+def _sqrt_of(fn: Callable[..., Any]) -> Callable[[float], tuple[int, float]]:
+    """The user's arm_sqrt_f32 as the port's routine: (status, float32 output, a Python
+    float as the port's); the output is 0.0 unless the function writes it."""
 
-    def sqrt(value: np.float32) -> tuple[int, np.float32]:
+    def sqrt(value: float) -> tuple[int, float]:
         out = ctypes.c_float(0.0)
-        status = fn(float(value), ctypes.byref(out))
-        return int(status), np.float32(out.value)
+        status = fn(value, ctypes.byref(out))
+        return int(status), out.value
 
     return sqrt

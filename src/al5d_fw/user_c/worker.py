@@ -1,9 +1,9 @@
 """The child process that runs a user's C: the user's library is loaded and called only here.
 
 :func:`serve` runs in a process of its own (``python -m al5d_fw.user_c.worker``, started
-by al5d_fw.user_c.runtime.ChildProcess), so a crash in the user's C (a NULL
+by al5d_fw.user_c.child.ChildProcess), so a crash in the user's C (a NULL
 dereference: SIGSEGV, an abort, ``exit()``) ends this process only, and an endless loop
-stalls it only; the parent (:mod:`al5d_fw.user_c.runtime`) reports either. Before every call
+stalls it only; the parent (:mod:`al5d_fw.user_c.child`) reports either. Before every call
 into the user's library the child writes the routine's number (1 + its index in
 :data:`NAMES`) into the shared file and 0 after it, so the parent can name the routine
 that crashed or hangs.
