@@ -45,18 +45,16 @@ class Event:
 class Processor(Protocol):
     """The one CPU the clock runs between events (the kernel's running task).
 
-    Its code runs in zero virtual time until it computes (:meth:`due` is then the cycle its
-    computation ends) or waits for the next event (:meth:`due` None)."""
+    Its code runs in zero virtual time until it computes (until the cycle its computation
+    ends) or waits for the next event."""
 
-    def resume(self) -> None:
-        """Run the code whose time has come, until it computes or waits again."""
-
-    def due(self, now: int) -> int | None:
-        """The cycle the running computation ends, or None while the code waits."""
+    def resume(self, now: int) -> int | None:
+        """Run the code whose time has come, until it computes or waits again: the cycle its
+        computation then ends, or None while it waits."""
 
     def masked(self) -> bool:
-        """Interrupts are held back: no event runs before :meth:`due` (asked only while
-        the code computes: code that waits for an event cannot mask it)."""
+        """Interrupts are held back: no event runs before the computation ends (asked only
+        while the code computes: code that waits for an event cannot mask it)."""
 
     def take(self, event: Event, now: int, end: int | None) -> bool:
         """Run ``event``'s action at ``now``, the code preempted (its computation was due
@@ -209,7 +207,6 @@ class Clock:
             self._now = until
             return
         resume_code = processor.resume
-        due = processor.due
         masked = processor.masked
         take = processor.take
         queue = self._queue
@@ -220,8 +217,7 @@ class Clock:
         try:
             while True:
                 if resume:
-                    resume_code()
-                    end = due(self._now)
+                    end = resume_code(self._now)
                 last = until - 1 if end is None or end >= until else end
                 while queue and queue[0][3].cancelled:
                     heappop(queue)

@@ -322,8 +322,9 @@ class Kernel(TaskKernel):
 
     # ---------------------------------------------------------- dispatcher
 
-    def resume(self) -> None:
-        """Run pxCurrentTCB's zero-time code until the running task consumes time."""
+    def resume(self, now: int) -> int | None:
+        """Run pxCurrentTCB's zero-time code until the running task consumes time: the cycle
+        its computation ends, or None while it waits (the idle task)."""
         while True:
             tcb = self.current
             assert tcb is not None and tcb.main is not None
@@ -338,7 +339,8 @@ class Kernel(TaskKernel):
                 tcb.halted = KernelAssertError(f"task {tcb.name!r} stopped: {error!r}")
                 raise
             if signal is CONSUME:
-                return
+                remaining = tcb.remaining_cycles
+                return None if remaining is None else now + remaining
 
     def run_until(self, cycle: int) -> None:
         """Run until the clock reaches ``cycle``; events at ``cycle`` itself have not run.
@@ -351,13 +353,6 @@ class Kernel(TaskKernel):
         self.clock.run(cycle)
 
     # ------------------------------------------------- the clock's processor
-
-    def due(self, now: int) -> int | None:
-        """The cycle the running task's computation ends; None while it waits (idle)."""
-        tcb = self.current
-        assert tcb is not None
-        remaining = tcb.remaining_cycles
-        return None if remaining is None else now + remaining
 
     def masked(self) -> bool:
         """Inside a critical section: interrupts wait."""
