@@ -132,22 +132,12 @@ class Clock:
             heapq.heappop(queue)
         return queue[0][3] if queue else None
 
-    def next_cycle(self) -> int | None:
-        """The cycle of the next pending event, or None."""
-        event = self.peek()
-        return None if event is None else event.cycle
-
     def next_except(self, skipped: Event) -> Event | None:
         """The next pending event other than ``skipped``, or None."""
-        queue = self._queue
-        while queue and queue[0][3].cancelled:
-            heapq.heappop(queue)
-        if not queue or queue[0][3] is not skipped:
-            return queue[0][3] if queue else None
-        children = [entry for entry in queue[1:3] if not entry[3].cancelled]
-        if len(children) == len(queue[1:3]):  # the heap's second is one of the root's children
-            return min(children)[3] if children else None
-        later = [entry for entry in queue[1:] if not entry[3].cancelled]
+        first = self.peek()
+        if first is not skipped:
+            return first
+        later = [entry for entry in self._queue[1:] if not entry[3].cancelled]
         return min(later)[3] if later else None
 
     def peek_second(self) -> Event | None:

@@ -22,13 +22,13 @@ def test_events_run_in_cycle_rank_sequence_order() -> None:
 def test_events_at_the_target_cycle_stay_pending() -> None:
     clock = Clock()
     seen: list[int] = []
-    clock.schedule(10, lambda: seen.append(clock.now))
+    event = clock.schedule(10, lambda: seen.append(clock.now))
     clock.run(10)
     assert seen == [] and clock.now == 10
-    assert clock.next_cycle() == 10
+    assert clock.peek() is event
     clock.run(11)
     assert seen == [10] and clock.now == 11
-    assert clock.next_cycle() is None
+    assert clock.peek() is None
 
 
 def test_cancel_reschedule_and_next_except() -> None:

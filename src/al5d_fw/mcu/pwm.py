@@ -258,7 +258,7 @@ class Pwm1:
         seg = _advance(self._seg, self._clock.now)
         if seg.counter.match[register] == value:
             return
-        self._replace_segment(seg._replace(counter=seg.counter.with_match(register, value)))
+        self._replace_segment(_Segment(seg.counter.with_match(register, value), seg.high))
         self._emit(MatchValuesTookEffect(self._clock.now, MappingProxyType({register: value})))
 
     def write_ler(self, value: int) -> None:

@@ -170,7 +170,17 @@ class PwmCounter(NamedTuple):
     def with_match(self, register: int, value: int) -> PwmCounter:
         """The counter with MR``register`` (0..6) at ``value``, PWM counts."""
         match = self.match
-        return self._replace(match=(*match[:register], value, *match[register + 1 :]))
+        return PwmCounter(
+            self.cycle,
+            self.tc,
+            self.pc,
+            self.at_match,
+            (*match[:register], value, *match[register + 1 :]),
+            self.pr,
+            self.mr0_reset,
+            self.pwm_mode,
+            self.counting,
+        )
 
     def first_start(self) -> int | None:
         """CPU cycle of the first match-0 event after the anchor; None while stopped."""

@@ -360,9 +360,9 @@ class Kernel(TaskKernel):
 
     def take(self, event: Event, now: int, end: int | None) -> bool:
         """An event interrupts the running task at now: it keeps the cycles left (a waiting
-        idle task's wait ends with the event), then the event's action runs; with
-        fast-forward, an inert SysTick and the inert ones after it are counted in one batch
-        instead (:meth:`_fast_forward_ticks`).
+        idle task's wait ends with the event), then the event's action runs (with
+        fast-forward, an inert SysTick instead counts itself and the inert ones after it in
+        one batch: :meth:`_fast_forward_ticks`).
 
         Afterwards the task's code resumes only when it has something to do: another task
         was selected, or its CPU time is used up (``remaining_cycles`` 0). A task still
@@ -373,14 +373,13 @@ class Kernel(TaskKernel):
         tcb = self.current
         assert tcb is not None
         tcb.remaining_cycles = 0 if end is None else end - now
-        if (
+        if not (
             event is self._systick_event
             and self.fast_forward
             and self.next_task_unblock_time - self.tick_count > 1  # no task wakes
             and self._fast_forward_ticks(tcb, now, end)
         ):
-            return tcb.remaining_cycles == 0
-        event.action()
+            event.action()
         if self.current is not tcb:
             return True
         if end is None and self._idle_only_waits(tcb):
@@ -465,14 +464,13 @@ class Kernel(TaskKernel):
         running, its computation due at ``end`` (None: the idle task waits).
 
         Inert: on time (not held back), no task wakes (xNextTaskUnblockTime), no tick wrap,
-        no time slice, nothing pending, no other event (:meth:`Clock.next_except`), before
-        the clock's horizon, and ``tcb`` neither ends its computation nor, as the idle task,
-        has deleted tasks to free or another priority-0 task to yield to. Each
-        tick is traced at its own cycle; the next SysTick is due one period after the last.
+        no time slice, nothing pending, no other event before it, before the clock's
+        horizon, and ``tcb`` neither ends its computation nor, as the idle task, has deleted
+        tasks to free or another priority-0 task to yield to. Each tick is traced at its own
+        cycle; the next SysTick is due one period after the last.
 
-        False when this SysTick is not inert: the caller then runs it. A computing task
-        keeps its end; the idle task keeps waiting (``remaining_cycles`` None) unless its
-        loop has something to do.
+        False when this SysTick is not inert: the caller then runs it. Either way
+        :meth:`take` decides afterwards whether the task's code resumes.
         """
         clock = self.clock
         event = self._systick_event
@@ -485,7 +483,7 @@ class Kernel(TaskKernel):
         first = event.cycle
         limit = clock.horizon
         bound = limit - 1 if end is None or end > limit - 1 else end
-        other = clock.next_except(event)
+        other = clock.peek()  # the SysTick is popped: the next other event
         if other is not None and other.cycle <= bound:
             bound = other.cycle - 1
         batch = (bound - first) // cycles_per_tick + 1
@@ -503,6 +501,4 @@ class Kernel(TaskKernel):
             self.systicks += count
             self.tick_count += count
         clock.reschedule(event, last + cycles_per_tick)
-        if end is None and self._idle_only_waits(tcb):
-            tcb.remaining_cycles = None
         return True

@@ -454,14 +454,14 @@ class _Parser:
     def events(self, lines: list[str]) -> Iterator[TraceEvent]:
         """The events of a block of lines, one at a time (so that each can be freed before
         the next exists); ValueError at the first bad line."""
-        bodies, body_of, last = self._bodies, self._body, self.last_cycle
+        bodies, body_of, last, cut = self._bodies, self._body, self.last_cycle, -TICK_DIGITS
         for line in lines:
             tick_text, cycle_text, body = line.split(" ", 2)
             # The tick is the cycle without its last TICK_DIGITS digits; no leading zeros.
             # Written out in both loops: this is the reader's hot path.
             if (
                 not cycle_text.isdigit()
-                or tick_text != (cycle_text[:-TICK_DIGITS] or "0")
+                or tick_text != (cycle_text[:cut] or "0")
                 or (cycle_text[0] == "0" and cycle_text != "0")
             ):
                 raise ValueError(_time_problem(tick_text, cycle_text))
@@ -476,12 +476,12 @@ class _Parser:
     def records(self, lines: list[str]) -> Iterator[tuple[str, str, str]]:
         """(tick text, kind, canonical line) of each line of a block; ValueError at the
         first bad line."""
-        bodies, body_of, last = self._bodies, self._body, self.last_cycle
+        bodies, body_of, last, cut = self._bodies, self._body, self.last_cycle, -TICK_DIGITS
         for line in lines:
             tick_text, cycle_text, body = line.split(" ", 2)
             if (
                 not cycle_text.isdigit()
-                or tick_text != (cycle_text[:-TICK_DIGITS] or "0")
+                or tick_text != (cycle_text[:cut] or "0")
                 or (cycle_text[0] == "0" and cycle_text != "0")
             ):
                 raise ValueError(_time_problem(tick_text, cycle_text))
