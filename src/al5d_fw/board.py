@@ -46,6 +46,7 @@ from al5d_fw.firmware.common_h import DEFAULT_CONFIG, Firmware, FirmwareConfig, 
 from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import main
 from al5d_fw.firmware.serial_com import UART3_IRQHandler
+from al5d_fw.health import DEFAULT_LIMITS, HealthMonitor, HealthReport, Limits
 from al5d_fw.mcu import (
     CHANNELS,
     LED_PIN,
@@ -60,7 +61,16 @@ from al5d_fw.mcu import (
 from al5d_fw.mcu.clocking import CYCLES_PER_MS as CYCLES_PER_MS
 from al5d_fw.mcu.systick import FREERTOS_CTRL
 from al5d_fw.mcu.uart import LSR_TEMT, host_cycle
-from al5d_fw.protocol import DEFAULT_PROFILE, Decoded, Message, PacketReceiver, WireProfile, frame
+from al5d_fw.protocol import (
+    DEFAULT_PROFILE,
+    Decoded,
+    Message,
+    MessageId,
+    PacketReceiver,
+    Rejection,
+    WireProfile,
+    frame,
+)
 from al5d_fw.rtos.kernel import Kernel
 from al5d_fw.rtos.trace import TraceSink
 from al5d_fw.user_c.runtime import UserCodeError, open_kinematics
@@ -107,6 +117,8 @@ class Board:
     (BuildError, ConfigError or UserCodeError if that fails), unless ``kinematics`` is
     given: kinematics of the same configuration already opened (al5d_fw.user_c.runtime
     .open_kinematics), which the board resets (power-on) and leaves open at :meth:`close`.
+    ``strict_kernel``: the kernel also raises the configASSERTs of later FreeRTOS versions
+    where V7.6.0 checks nothing (``Kernel(strict=True)``, docs/rtos.md).
     """
 
     def __init__(
@@ -116,14 +128,23 @@ class Board:
         trace: TraceSink | None = None,
         fast_forward: bool = True,
         kinematics: Kinematics | None = None,
+        health_limits: Limits = DEFAULT_LIMITS,
+        strict_kernel: bool = False,
     ) -> None:
         self.profile = profile
+        self.health = HealthMonitor(health_limits)
         self.config = config
         self.trace = trace
         self.fast_forward = fast_forward
+        self.strict_kernel = strict_kernel
         self.clock = Clock()
         self.pwm = Pwm1(self.clock)
-        self.uart = Uart3(self.clock, raise_irq=self._uart3_irq, host_rx=self._host_rx)
+        self.uart = Uart3(
+            self.clock,
+            raise_irq=self._uart3_irq,
+            host_rx=self._host_rx,
+            on_overrun=self.health.uart_overrun,
+        )
         self.gpio = GpioPort(self.clock)
         self.systick = SysTick(self.clock)
         self.replies: list[Reply] = []
@@ -177,6 +198,8 @@ class Board:
             fast_forward=self.fast_forward,
             stack_profile=self.config.stack_profile,
             setup_timer_interrupt=self._setup_systick,
+            observer=self.health,
+            strict=self.strict_kernel,
         )
         hardware = Hardware(self.pwm, self.uart, self.gpio, _nvic_system_reset)
         return kernel, main(kernel, hardware, self.config, self.profile, self.kinematics)
@@ -184,6 +207,7 @@ class Board:
     def _restart(self, cause: str) -> None:
         """System reset: the kernel stops, every peripheral resets, start-up runs again."""
         self.kernel.end_scheduler()
+        self.health.kernel_stopped(self.clock.now)
         if self._irq_event is not None:
             Clock.cancel(self._irq_event)
             self._irq_event = None
@@ -226,6 +250,8 @@ class Board:
         self.tx_bytes.append(byte)
         decoded = self._host_receiver.feed(byte)
         if decoded is not None:
+            if not isinstance(decoded, Rejection) and decoded.id is MessageId.LOGGER:
+                self.health.logger_sent(cycle)
             reply = Reply(cycle, decoded)
             self.replies.append(reply)
             self._notify(reply)
@@ -372,6 +398,10 @@ class Board:
             and self.pwm.read_ler() == 0
             and bool(self.uart.read_lsr() & LSR_TEMT)
         )
+
+    def health_report(self) -> HealthReport:
+        """The health monitors' figures and the limits crossed so far (docs/health.md)."""
+        return self.health.report(self.clock.now)
 
     def messages(self) -> list[Decoded]:
         """The decoded replies so far, without their times."""

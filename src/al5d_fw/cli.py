@@ -45,6 +45,7 @@ def _add_rtos_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
             compare=args.compare,
             with_diagnostics=not args.no_diagnostics,
             fast_forward=not args.stepped,
+            strict=args.strict_kernel,
         )
 
     p = sub.add_parser("rtos-replay", help="replay a FreeRTOS oracle scenario on the kernel model")
@@ -62,6 +63,11 @@ def _add_rtos_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
         help="leave the inherit/disinherit/deleted/resched events out of the comparison",
     )
     p.add_argument("--stepped", action="store_true", help="step every tick (no fast-forward)")
+    p.add_argument(
+        "--strict-kernel",
+        action="store_true",
+        help="stop on misuse FreeRTOS 7.6.0 lets pass (docs/rtos.md, as built vs strict)",
+    )
     p.set_defaults(handler=rtos_replay)
 
 
@@ -143,21 +149,35 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     def run(args: argparse.Namespace) -> int:
         import time
 
+        from al5d_fw.health import parse_fail_on
         from al5d_fw.mcu.clocking import CCLK_HZ
         from al5d_fw.scenario import DEMO_SCENARIO, load_scenario, run_scenario
         from al5d_fw.user_c.options import math_from_args
 
+        fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else {}
         scenario = load_scenario(DEMO_SCENARIO if args.scenario is None else args.scenario)
         scenario = scenario.with_fixmath(args.fixmath_profile, args.atan_profile)
         scenario = scenario.with_math(math_from_args(args, scenario.config.math))
         started = time.perf_counter()
-        summary = run_scenario(scenario, args.trace, verbose=args.verbose, progress=not args.quiet)
+        summary = run_scenario(
+            scenario,
+            args.trace,
+            verbose=args.verbose,
+            progress=not args.quiet,
+            fail_on=fail_on,
+            strict_kernel=args.strict_kernel,
+        )
         wall = time.perf_counter() - started
         if not args.quiet:
             print("\n".join(summary.lines()))
             speed = summary.end_cycle / CCLK_HZ / max(wall, 1e-9)
             print(f"wall time: {wall:.2f} s ({speed:.0f} x real time)")
-        return 0
+        if args.health_json is not None:
+            _write_json(args.health_json, summary.health.to_json(summary.fail_on))
+        failures = summary.failures()
+        for crossing in failures:
+            print(f"al5d-fw run: health: {crossing.line()}", file=sys.stderr)
+        return EXIT_HEALTH if failures else 0
 
     p = sub.add_parser(
         "run", help="run a scenario (TOML) headless and write its trace; see docs/scenarios.md"
@@ -178,8 +198,31 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="atan2 profile of the kinematics (default: the scenario's, else lerp)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument(
+        "--fail-on",
+        metavar="SPEC",
+        help="exit with status 5 when a health monitor crosses its limit, e.g. "
+        "starvation=100ms,overrun,queue-drop,timer-miss,logger-flood=10/s (docs/health.md)",
+    )
+    p.add_argument(
+        "--health-json", type=Path, metavar="FILE", help="write the health report as JSON here"
+    )
+    p.add_argument(
+        "--strict-kernel",
+        action="store_true",
+        help="stop on kernel misuse that FreeRTOS 7.6.0 lets pass (a mutex given by a task "
+        "that does not hold it, blocking with the scheduler suspended)",
+    )
     add_c_arguments(p)
     p.set_defaults(handler=run)
+
+
+def _write_json(path: os.PathLike[str], document: dict[str, object]) -> None:
+    """Write ``document`` as indented JSON, keys in their order (the same bytes each run)."""
+    import json
+
+    with open(path, "w", encoding="utf-8") as file:
+        file.write(json.dumps(document, indent=2) + "\n")
 
 
 def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -489,6 +532,8 @@ EXIT_FIRMWARE = 3
 """Exit status when the emulated firmware itself stopped (a fault no input reaches)."""
 EXIT_USER_C = 4
 """Exit status when the user's C failed during a run (crashed, exited, endless loop)."""
+EXIT_HEALTH = 5
+"""Exit status of ``run --fail-on`` when a health monitor crossed its limit."""
 EXIT_INTERRUPTED = 130
 """Exit status after Ctrl-C (128 + SIGINT)."""
 EXIT_BROKEN_PIPE = 141

@@ -10,7 +10,6 @@ from board_helpers import FIG28, Recorder, exchange, powered_board, target_chang
 
 from al5d_fw.board import BoardReset, ms
 from al5d_fw.firmware.common import START_POSE, JointAngles, LedState, Mode, Pose
-from al5d_fw.firmware.common_h import DEFAULT_CONFIG
 from al5d_fw.firmware.kinematic import REASON_TOO_FAR, inverse_kinematics
 from al5d_fw.firmware.pwm import joint_matches, speed_counts
 from al5d_fw.mcu import PinLevelChanged
@@ -73,17 +72,16 @@ def test_an_unreachable_command_is_skipped_with_logger() -> None:
     board.send_message(Program([A, FAR, B]))
     changes = target_changes(board, ms(2_000))
     assert [targets for _cycle, targets in changes] == [_matches(A), _matches(B)]
-    # FAR waits one timer period and its own delay: B follows A's move and delay, then FAR's
-    # 20 + 500 ms (plus the LOGGER's transmission, which AUTO busy-waits for, and FAR's
-    # inverse kinematics).
+    # FAR is skipped with no delay (its own 500 ms included): B follows A's move and delay,
+    # FAR's inverse kinematics and the LOGGER's transmission, which AUTO busy-waits for.
     gap = changes[1][0] - changes[0][0]
-    skipped = _interval(start, A) + 20 + FAR.delay
-    assert ms(skipped) < gap < ms(skipped + 12)
+    skipped = _interval(start, A)
+    assert ms(skipped + 5) <= gap < ms(skipped + 8)
     assert board.messages()[before:] == [Logger(REASON_TOO_FAR)]
     assert board.state().led is LedState.ON
 
 
-def test_a_cyclic_program_of_unreachable_commands_yields_and_the_led_blinks() -> None:
+def test_a_cyclic_program_of_unreachable_commands_floods_and_starves_ledb() -> None:
     board = powered_board()
     exchange(board, Command(MessageId.CYCLIC))
     recorder = Recorder()
@@ -92,12 +90,19 @@ def test_a_cyclic_program_of_unreachable_commands_yields_and_the_led_blinks() ->
     board.send_message(Program([ProgramCommand(900, 0, 0, 0, 0, 22, 50, 0)]))
     board.run_for(ms(3_000))
     logs = [r.cycle for r in board.replies[before:] if isinstance(r.message, Logger)]
-    # Each skipped command waits one 20 ms timer period in vTaskDelay: LEDB gets the CPU.
-    assert 3_000 // 40 <= len(logs) <= 3_000 // 20
-    assert all(b - a >= ms(20) for a, b in itertools.pairwise(logs))
+    # The firmware as built: a skipped command does not wait, so AUTO (priority 2) never
+    # blocks. Its LOGGERs leave back to back (one per 43-byte packet time, 7.47 ms) and
+    # LEDB (priority 1) never runs again: the LED stops blinking; the monitors say so.
+    packet_ms = 43 * 10 / 57.6
+    assert 3_000 / packet_ms - 3 <= len(logs) <= 3_000 / packet_ms + 1
+    assert all(ms(7) < b - a < ms(8) for a, b in itertools.pairwise(logs))
     toggles = [e.cycle for e in recorder.events if isinstance(e, PinLevelChanged)]
-    assert len(toggles) >= 3_000 // DEFAULT_CONFIG.led_period - 1
-    assert all(b - a == ms(DEFAULT_CONFIG.led_period) for a, b in itertools.pairwise(toggles))
+    assert toggles == []
+    health = board.health_report()
+    crossed = {(c.monitor, c.subject) for c in health.crossings}
+    assert {("starvation", "task LEDB"), ("starvation", "task IDLE")} <= crossed
+    assert ("logger-flood", "LOGGER") in crossed
+    assert health.task("LEDB").longest_ready_cycles > ms(2_700)
     assert board.state().led is LedState.BLINK and board.state().mode is Mode.AUTO
     assert board.match_values() == joint_matches_start()
     exchange(board, Command(MessageId.STARTPOS), timeout=ms(3_000))

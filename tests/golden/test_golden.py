@@ -21,6 +21,17 @@ from al5d_fw.trace.diff import diff_traces, pwm_changes
 REPOSITORY_GOLDEN = Path(__file__).resolve().parents[2] / "golden"
 GOLDEN = Path(os.environ.get("AL5D_FW_GOLDEN") or REPOSITORY_GOLDEN).resolve()
 SCENARIOS = sorted(GOLDEN.glob("*.toml"))
+FLAWS = {
+    "serial_queue_overflow": {("queue-drop", "queue xSerialReceive")},
+    "program_unreachable_cyclic": {
+        ("logger-flood", "LOGGER"),
+        ("starvation", "task IDLE"),
+        ("starvation", "task LEDB"),
+    },
+    "program_zero_move": {("starvation", "task IDLE"), ("starvation", "task LEDB")},
+}
+"""The goldens made to show a flaw of the firmware as built, and the limits they cross
+(monitor, subject) under the default limits; every other golden crosses none."""
 
 
 def test_there_are_golden_scenarios() -> None:
@@ -44,10 +55,12 @@ def test_golden_trace(path: Path, tmp_path: Path, request: pytest.FixtureRequest
     scenario = load_scenario(path)
     assert scenario.name == path.stem, "a golden scenario is named after its file"
     fresh = tmp_path / golden.name
-    run_scenario(scenario, fresh)
+    summary = run_scenario(scenario, fresh)
     result = diff_traces(golden, fresh)
     if not result.equal:
         pytest.fail(f"{path.name} differs from its golden trace:\n{result.report}", pytrace=False)
+    crossed = {(crossing.monitor, crossing.subject) for crossing in summary.health.crossings}
+    assert crossed == FLAWS.get(path.stem, set()), "\n".join(summary.health.lines())
 
 
 def test_golden_traces_have_their_scenarios() -> None:

@@ -90,14 +90,14 @@ def test_plan_durations() -> None:
     starts = [0.0]
     for step in steps:
         starts.append(starts[-1] + step.duration_ms)
-    # the LOGGER (43 bytes): inverse kinematics, then 32 bytes on the line at 57600 baud,
-    # then one timer period (20 ms) plus the delay (300 ms), ending on a tick
+    # the LOGGER (43 bytes): inverse kinematics, then 32 bytes on the line at 57600 baud;
+    # the next command follows at once (no delay: the firmware as built)
     skip = 0.105 + 32 * 10 / 57.6
     assert 5 < skip < 6
     # waits ceil(e_max / speed) x 20 ms + delay, each ending on a tick
-    expected = [0, 460, 700, 705 + 20 + 300, 1025 + 830, 1855 + 440]
+    expected = [0, 460, 700, 700 + skip, 705 + 830, 1535 + 440]
     assert starts == pytest.approx(expected)
-    assert steps[2].skipped is not None and steps[2].duration_ms == 325
+    assert steps[2].skipped is not None and steps[2].duration_ms == pytest.approx(skip)
     assert steps[0] == PlannedCommand(0, PROGRAM.commands[0], 460.0)
 
 

@@ -51,6 +51,8 @@ def test_serve_prints_the_pty_serves_and_stops_on_sigint(tmp_path: Path) -> None
     assert process.returncode == 0, err
     assert "Traceback" not in err
     assert "virtual time" in out and "host -> board: 6 bytes" in out
+    assert "health over " in out and "limits crossed: none" in out  # the monitors' table
+    assert "  SCOM        4 " in out
     assert not link.is_symlink()
     assert "send_raw" in record.read_text()
     assert (tmp_path / "live.trace").read_text().startswith("# al5d-fw trace")

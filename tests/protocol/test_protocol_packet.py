@@ -149,11 +149,12 @@ def test_encoding_a_program_command_speed_outside_the_range_names_the_command() 
 
 
 def test_encoding_a_packet_larger_than_the_buffer_is_refused() -> None:
-    profile = WireProfile(max_packet_length=10)
+    profile = WireProfile(max_packet_length=103)
+    program = Program([ProgramCommand(0, 0, 0, 0, 0, 0, 50, 0)] * 7)
     with pytest.raises(
-        ValueError, match="XYZABG packet of 15 bytes exceeds the receive buffer of 10"
+        ValueError, match="INSTR packet of 115 bytes exceeds the receive buffer of 103"
     ):
-        encode_packet(Pose(0, 0, 0, 0, 0, 0), profile)
+        encode_packet(program, profile)
 
 
 def test_encoding_something_else_is_a_type_error() -> None:

@@ -65,8 +65,8 @@ def test_empty_frames_produce_nothing() -> None:
 
 
 def test_receiver_uses_its_profile() -> None:
-    small = PacketReceiver(WireProfile(max_packet_length=5))
+    small = PacketReceiver(WireProfile(max_packet_length=103))
     (result,) = small.feed_bytes(frame(Coordinate(MessageId.Y, 1)))
     assert result == Coordinate(MessageId.Y, 1)
-    (result,) = small.feed_bytes(slip_encode(bytes(6)))
-    assert isinstance(result, Rejection) and result.text == "packet of 6 bytes, buffer holds 5"
+    (result,) = small.feed_bytes(slip_encode(bytes(104)))
+    assert isinstance(result, Rejection) and result.text == "packet of 104 bytes, buffer holds 103"

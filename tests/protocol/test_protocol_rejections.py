@@ -138,11 +138,13 @@ def test_program_command_speed_outside_1_to_100(speed: int) -> None:
 
 
 def test_profile_speed_range_is_used() -> None:
-    profile = WireProfile(speed_min=0, speed_max=255)
-    assert not isinstance(decode_packet(with_crc(MessageId.SPEED, bytes(4)), profile), Rejection)
+    profile = WireProfile(speed_min=1, speed_max=255)
+    one = with_crc(MessageId.SPEED, (1).to_bytes(4, "little"))
+    assert not isinstance(decode_packet(one, profile), Rejection)
     assert rejected(with_crc(MessageId.SPEED, (256).to_bytes(4, "little")), profile).text == (
-        "SPEED 256 outside 0..255"
+        "SPEED 256 outside 1..255"
     )
+    assert rejected(with_crc(MessageId.SPEED, bytes(4)), profile).text == "SPEED 0 outside 1..255"
 
 
 def test_crc_mismatch_asks_for_a_resend() -> None:
@@ -191,8 +193,8 @@ def test_text_not_ascii(message_id: MessageId, byte: int) -> None:
 def test_overlong_packet() -> None:
     rejection = rejected(bytes([MessageId.TASKLIST]) + bytes(1603))
     assert rejection.reason is RejectReason.OVERLONG and rejection.raw_id is None
-    assert rejected(bytes(5), WireProfile(max_packet_length=4)).text == (
-        "packet of 5 bytes, buffer holds 4"
+    assert rejected(bytes(104), WireProfile(max_packet_length=103)).text == (
+        "packet of 104 bytes, buffer holds 103"
     )
 
 
@@ -206,7 +208,7 @@ def test_empty_packet_is_a_clear_error() -> None:
         decode_packet(b"")
 
 
-@given(st.binary(min_size=1, max_size=1700), st.sampled_from([None, 8, 40]))
+@given(st.binary(min_size=1, max_size=1700), st.sampled_from([None, 103, 200]))
 def test_any_bytes_decode_to_a_value_with_a_valid_logger_reply(
     packet: bytes, limit: int | None
 ) -> None:

@@ -65,8 +65,9 @@ COORDINATE_UNITS = {
     MessageId.Q2: ANGLE,
     MessageId.Q3: ANGLE,
 }
-WIDE = WireProfile(speed_min=-(2**31), speed_max=2**31 - 1)
-"""Unscaled, any speed: reads the raw wire values of a scaled packet."""
+WIDE = WireProfile(speed_min=1, speed_max=2**31 - 1)
+"""Unscaled, any speed the firmware can run (1..INT32_MAX): reads the raw wire values of a
+scaled packet."""
 
 scale_values = st.one_of(st.sampled_from([1, 2, 10, 100]), st.integers(1, 1000))
 field_scales = st.builds(FieldScales, scale_values, scale_values, scale_values, scale_values)
@@ -325,12 +326,12 @@ def test_a_scenario_sets_the_scales_and_frames_physical_values(tmp_path: Path) -
 @pytest.mark.parametrize(
     ("body", "line", "reason"),
     [
-        ("[wire.scales]\nlength = 0\n", 5, "length = 0 is below 1"),
+        ("[wire.scales]\nlength = 0\n", 5, "FieldScales.length = 0 is outside 1.."),
         ('[wire]\ncrc = "CRC-16/ARC"\n[wire.scales]\nangle = "x"\n', 7, "angle must be an integer"),
         ("[wire.scales]\nlenght = 2\n", 5, "unknown key 'lenght' in [wire.scales]"),
         ("[wire.scales]\nspeed = 2147483648\n", 5, "FieldScales.speed = 2147483648 is outside"),
         ("[wire]\nscales = 3\n", 5, "scales must be a table ([wire.scales]), not an integer"),
-        ("[wire]\nscales = { delay = -1 }\n", 5, "delay = -1 is below 1"),
+        ("[wire]\nscales = { delay = -1 }\n", 5, "FieldScales.delay = -1 is outside 1.."),
         (
             "[wire.scales]\nlength = 66\n",
             4,

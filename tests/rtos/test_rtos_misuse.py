@@ -14,8 +14,8 @@ from al5d_fw.rtos.queue import Queue
 CYCLES_PER_TICK = FreeRTOSConfig().cycles_per_tick
 
 
-def _kernel() -> tuple[Kernel, Queue, Queue]:
-    kernel = Kernel(FreeRTOSConfig())
+def _kernel(strict: bool = False) -> tuple[Kernel, Queue, Queue]:
+    kernel = Kernel(FreeRTOSConfig(), strict=strict)
     queue = kernel.queue_create(2, 1, "q")
     mutex = kernel.mutex_create("m")
     assert queue is not None and mutex is not None
@@ -63,8 +63,8 @@ def test_from_isr_call_from_a_task() -> None:
     _states_are_consistent(kernel)
 
 
-def test_giving_a_mutex_held_by_another_task() -> None:
-    kernel, _, mutex = _kernel()
+def test_giving_a_mutex_held_by_another_task_with_a_strict_kernel() -> None:
+    kernel, _, mutex = _kernel(strict=True)  # 7.6.0 accepts it: test_kernel_as_built.py
 
     def holder() -> TaskBody:
         yield mutex.take(0)
@@ -147,8 +147,10 @@ def test_blocking_call_outside_any_task() -> None:
         ("take", r"task 'T': xSemaphoreTake: xQueueGenericReceive: blocks \(4294967295 ticks"),
     ],
 )
-def test_blocking_queue_call_while_the_scheduler_is_suspended(call: str, message: str) -> None:
-    kernel, queue, mutex = _kernel()
+def test_blocking_queue_call_while_the_scheduler_is_suspended_with_a_strict_kernel(
+    call: str, message: str
+) -> None:
+    kernel, queue, mutex = _kernel(strict=True)  # 7.6.0 never returns: test_kernel_as_built.py
     results: list[object] = []
 
     def body() -> TaskBody:

@@ -127,8 +127,9 @@ BAD_SCENARIOS = [
             ],
             objects=[QUEUE_1],
         ),
-        "configASSERT: task 'A': xQueueReceive: xQueueGenericReceive: blocks (3 ticks) while "
-        "the scheduler is suspended",
+        "task 'A': xQueueReceive: blocks while the scheduler is suspended: FreeRTOS 7.6.0 "
+        "never returns from this call (its loop vListInserts the task's event item, already in "
+        "q.xTasksWaitingToReceive, a second time",
     ),
     (
         _one_task(
@@ -139,7 +140,7 @@ BAD_SCENARIOS = [
             ],
             objects=[MUTEX],
         ),
-        "configASSERT: task 'A': xSemaphoreTake: xQueueGenericReceive: blocks (4294967295 ticks)",
+        "task 'A': xSemaphoreTake: blocks while the scheduler is suspended: FreeRTOS 7.6.0",
     ),
     (_one_task([], "loop"), "scenario.tasks[0]: at_end 'loop' needs at least one op"),
     (

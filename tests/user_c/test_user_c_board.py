@@ -57,8 +57,8 @@ def assert_same_events_c_header(golden: Path, fresh: Path, describe: str) -> Non
     assert fresh_header[3] == f"# fixmath: {describe}\n".encode("ascii")
 
 
-def test_there_are_21_goldens() -> None:
-    assert len(SCENARIOS) == 21
+def test_there_are_23_goldens() -> None:
+    assert len(SCENARIOS) == 23
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])

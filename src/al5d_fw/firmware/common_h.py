@@ -9,6 +9,7 @@ creates them; the task modules (SerialCOM.c, RobotControl.c, pwm.c, LED.c) impor
 here, so no firmware module imports main.
 
 Times are CPU cycles at 100 MHz (100 000 per tick) or ticks (1 ms) as each field says.
+A configuration the firmware cannot run is refused at construction (:data:`CONFIG_BOUNDS`).
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ from al5d_fw.firmware.fixed_point import KinematicsConfig
 from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.pwm import NEUTRAL_MATCHES
 from al5d_fw.mcu import GpioPort, Pwm1, Uart3
+from al5d_fw.mcu.uart import FIFO_DEPTH
 from al5d_fw.protocol import WireProfile
-from al5d_fw.rtos.config import FreeRTOSConfig
+from al5d_fw.protocol.profile import SPEED_RANGE
+from al5d_fw.rtos.config import PORT_MAX_DELAY, FreeRTOSConfig
 from al5d_fw.rtos.kernel import Kernel
 from al5d_fw.rtos.queue import Queue
 from al5d_fw.rtos.tcb import TCB
@@ -34,6 +37,62 @@ FIG28_STACK_PROFILE: Mapping[str, int] = MappingProxyType(
     {"SCOM": 70, "IDLE": 41, "LEDB": 37, "Tmr Svc": 67, "AUTO": 70, "MAIN": 64}
 )
 """Stack high-water marks (words) vTaskList reports: the thesis's Fig. 28 (REFERENCE.md 3)."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The values of one integer FirmwareConfig field the firmware can run: ``low``..``high``
+    inclusive (``high`` None: no upper limit); ``what`` says what the field is, with its
+    unit, and ``high_text`` names the upper limit in a message (default: the number)."""
+
+    low: int
+    high: int | None
+    what: str
+    high_text: str = ""
+
+    def allowed(self) -> str:
+        """``"1..16"`` or ``"at least 1"``."""
+        return f"at least {self.low}" if self.high is None else f"{self.low}..{self.high}"
+
+    def check(self, name: str, value: object) -> None:
+        """Raise TypeError for a non-int, ValueError naming the field, the value and the
+        allowed range for one outside it."""
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TypeError(f"FirmwareConfig.{name} must be an int, not {type(value).__name__}")
+        rule = f"{self.what} must be {self.allowed()}"
+        if value < self.low:
+            raise ValueError(f"FirmwareConfig.{name} = {value} is below {self.low}: {rule}")
+        if self.high is not None and value > self.high:
+            limit = self.high_text or str(self.high)
+            raise ValueError(f"FirmwareConfig.{name} {value} exceeds {limit}: {rule}")
+
+
+_TICKS = (1, PORT_MAX_DELAY)
+CONFIG_BOUNDS: Mapping[str, Bounds] = MappingProxyType(
+    {
+        "heap_calibration_bytes": Bounds(0, None, "the calibration allocation in bytes"),
+        "serial_queue_length": Bounds(1, None, "the length of xSerialReceive in items"),
+        "start_speed": Bounds(*SPEED_RANGE, "the start speed in percent"),
+        "speed_timer_period": Bounds(*_TICKS, "SpeedControlTimer's period in ticks"),
+        "led_period": Bounds(*_TICKS, "LEDTask's wake-up period in ticks"),
+        "pause_poll": Bounds(*_TICKS, "a paused AutModeTask's polling period in ticks"),
+        "ik_cycles": Bounds(0, None, "a CPU cost in cycles"),
+        "fk_cycles": Bounds(0, None, "a CPU cost in cycles"),
+        "angles_to_pwm_cycles": Bounds(0, None, "a CPU cost in cycles"),
+        "uart_poll_cycles": Bounds(1, None, "the CPU cost of one busy-wait turn on THRE in cycles"),
+        "uart_tx_chunk": Bounds(
+            1, FIFO_DEPTH, "the bytes written per THRE", f"the {FIFO_DEPTH}-byte TX FIFO"
+        ),
+    }
+)
+"""What each integer FirmwareConfig field allows, and why: the start speed as the wire
+profile's speeds (MoveTicks divides by it; a negative one ramps away from the target); the
+periods are TickType_t counts (a timer period of 0 fails xTimerCreate's configASSERT, a delay
+of 0 never blocks, so the task spins without time passing); a zero-cycle busy-wait turn
+spins too; a queue of no items fails xQueueCreate; a TX chunk of 0 stops UARTSend, one
+larger than the TX FIFO loses bytes; negative sizes and costs mean nothing. The start speed
+against the profile's range is checked where both meet (the scenario format): the
+configuration does not know the profile."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +114,11 @@ class FirmwareConfig:
     - ``uart_poll_cycles``: CPU cost of one turn of the busy-wait loop on U3LSR.THRE while a
       reply is written (shorter than one character time, so the line never pauses).
     - ``uart_tx_chunk``: bytes written to U3THR per THRE (the TX FIFO depth).
+
+    Each integer field must lie in its :data:`CONFIG_BOUNDS` (ValueError naming the field,
+    the value and the range): start_speed 1..INT32_MAX percent, the three periods
+    1..0xFFFFFFFF ticks, serial_queue_length and uart_poll_cycles at least 1, uart_tx_chunk
+    1..16 bytes, heap_calibration_bytes and the three CPU costs at least 0.
     """
 
     kernel: FreeRTOSConfig = field(default_factory=FreeRTOSConfig)
@@ -72,6 +136,13 @@ class FirmwareConfig:
     angles_to_pwm_cycles: int = 2_800
     uart_poll_cycles: int = 16_000
     uart_tx_chunk: int = 16
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.kernel, FreeRTOSConfig):
+            kind = type(self.kernel).__name__
+            raise TypeError(f"FirmwareConfig.kernel must be a FreeRTOSConfig, not {kind}")
+        for name, bounds in CONFIG_BOUNDS.items():
+            bounds.check(name, getattr(self, name))
 
 
 DEFAULT_CONFIG = FirmwareConfig()

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache, partial
 from typing import Protocol
 
 from al5d_fw.firmware.common import (
@@ -225,13 +226,29 @@ class Kinematics(Protocol):
         """Release what the implementation holds (a child process)."""
 
 
+MEMO_SIZE = 256
+"""Results the port keeps per function (inverse, forward, matches), the least recently used
+dropped first: more than a program of the largest profile (100 commands) needs, so a cyclic
+or repeated program computes each of its commands once."""
+
+
 class PortKinematics:
     """The port's kinematics on one configuration (its C sources aside): no state, nothing
-    to close."""
+    to close.
+
+    The three functions are pure and their results immutable (NamedTuples of ints, a frozen
+    :class:`Unreachable`, a tuple of ints), so each keeps its last :data:`MEMO_SIZE` results
+    (functools.lru_cache): a repeated call returns the object computed the first time. The
+    firmware's CPU time for them is modelled apart (kernel.compute), whatever they cost here.
+    """
 
     def __init__(self, config: KinematicsConfig = DEFAULT_CONFIG) -> None:
         self._config = config
-        self.routines = port_routines(config)
+        self.routines = routines = port_routines(config)
+        memo = lru_cache(maxsize=MEMO_SIZE, typed=True)
+        self._inverse = memo(partial(inverse_kinematics, routines=routines))
+        self._forward = memo(partial(forward_kinematics, routines=routines))
+        self._matches = memo(partial(joint_matches, match=routines.match_value))
 
     @property
     def config(self) -> KinematicsConfig:
@@ -240,15 +257,15 @@ class PortKinematics:
 
     def inverse(self, pose: Pose, previous_q0: int) -> JointAngles | Unreachable:
         """Inverse kinematics (:func:`inverse_kinematics`)."""
-        return inverse_kinematics(pose, previous_q0, self.routines)
+        return self._inverse(pose, previous_q0)
 
     def forward(self, q: JointAngles) -> Pose:
         """Forward kinematics (:func:`forward_kinematics`)."""
-        return forward_kinematics(q, self.routines)
+        return self._forward(q)
 
     def matches(self, q: JointAngles) -> tuple[int, ...]:
         """Match counts MR1..MR6 of joint angles (pwm.joint_matches)."""
-        return joint_matches(q, self.routines.match_value)
+        return self._matches(q)
 
     def reset(self) -> None:
         """Nothing to do: the port keeps no state."""

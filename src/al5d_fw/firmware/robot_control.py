@@ -19,11 +19,13 @@ negative delay counts as 0). Before each command it looks at the globals: a mode
 AUTO ends the run (STARTPOS, or an online command), a new start (SemaphoreStartAut given
 again by a new INSTR) begins the new program from its first command, PAUSE holds (looking
 again every ``pause_poll`` ticks) until CONTINUE. At the end a CYCLIC program starts again.
-An unreachable command is skipped with a LOGGER message and waits one timer period plus its
-delay. MAIN counts every time it takes the arm over (``SharedState.main_takeovers``); AUTO
-stores a command's targets only if, under the mutex, the mode is still AUTO and the count is
-the one it saw before the command: otherwise (MAIN preempted it during the inverse
-kinematics) it drops them and the run ends.
+An unreachable command is skipped with a LOGGER message, no move and no delay: the next
+command follows at once (so an all-unreachable cyclic program never blocks: AUTO floods the
+line with LOGGERs and starves LEDB and IDLE, as the firmware does; the health monitors
+report it, docs/health.md). MAIN counts every time it takes the arm over
+(``SharedState.main_takeovers``); AUTO stores a command's targets only if, under the
+mutex, the mode is still AUTO and the count is the one it saw before the command: otherwise
+(MAIN preempted it during the inverse kinematics) it drops them and the run ends.
 
 CPU time (Table 4) is spent through kernel.compute: inverse kinematics 105 us, forward
 36 us, angles -> match values 28 us. The three are ``fw.kinematics`` (kinematic.c and pwm.c's
@@ -59,7 +61,12 @@ from al5d_fw.rtos.config import PORT_MAX_DELAY
 
 def LargestDistance(targets: tuple[int, ...], actual: tuple[int, ...]) -> int:  # noqa: N802
     """e_max: the largest |target - actual| over the servos, PWM counts."""
-    return max(abs(t - a) for t, a in zip(targets, actual, strict=True))
+    e_max = 0
+    for target, now in zip(targets, actual, strict=True):
+        distance = abs(target - now)
+        if distance > e_max:
+            e_max = distance
+    return e_max
 
 
 def CommandPose(command: ProgramCommand) -> Pose:  # noqa: N802
@@ -72,11 +79,6 @@ def MoveTicks(e_max: int, speed_percent: int, delay: int, period: int) -> int:  
     ticks, plus the command's delay (ms = ticks; a negative delay counts as 0)."""
     speed = speed_counts(speed_percent)
     return c_div(e_max + speed - 1, speed) * period + max(delay, 0)
-
-
-def SkipTicks(delay: int, period: int) -> int:  # noqa: N802
-    """vTaskDelay ticks after an unreachable command: one timer period plus its delay."""
-    return period + max(delay, 0)
 
 
 def _StoreTargets(  # noqa: N802
@@ -255,20 +257,17 @@ def RunCommand(  # noqa: N802
 ) -> Generator[KernelCall, Any, bool]:
     """One program command: targets at its speed, then wait for the move and its delay.
 
-    An unreachable command waits one timer period plus its delay. False: MAIN took the arm
+    An unreachable command is skipped: LOGGER, no move, no delay. False: MAIN took the arm
     over meanwhile (``takeovers`` is MAIN's count before the command), the run ends.
     """
     pose = CommandPose(command)
-    period = fw.config.speed_timer_period
     q = yield from InverseKinematics(fw, pose, previous_q0)
     if isinstance(q, Unreachable):
-        if not (yield from ReportUnreachable(fw, q.reason, takeovers)):
-            return False
-        yield fw.kernel.delay(SkipTicks(command.delay, period))
-        return True
+        return (yield from ReportUnreachable(fw, q.reason, takeovers))
     e_max = yield from SetAutoTargets(fw, q, pose, command.speed, takeovers)
     if e_max is None:
         return False
+    period = fw.config.speed_timer_period
     yield fw.kernel.delay(MoveTicks(e_max, command.speed, command.delay, period))
     return True
 

@@ -25,7 +25,7 @@ from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.fixed_point import port_routines
 from al5d_fw.firmware.kinematic import Unreachable, inverse_kinematics
 from al5d_fw.firmware.pwm import joint_matches
-from al5d_fw.firmware.robot_control import CommandPose, LargestDistance, MoveTicks, SkipTicks
+from al5d_fw.firmware.robot_control import CommandPose, LargestDistance, MoveTicks
 from al5d_fw.host.client import BAUDRATE, Client, ClientError, parse_task_list
 from al5d_fw.host.program_file import format_line, load_program
 from al5d_fw.mcu.uart import FRAME_BITS
@@ -63,8 +63,7 @@ class PlannedCommand:
     vTaskDelay (move time ceil(e_max / speed) x 20 ms plus the delay, ending on a tick);
     for a command it skips as unreachable, the inverse kinematics, the LOGGER reason and
     the time AutModeTask spends sending it (until its last TX FIFO load: all but the last
-    chunk of the packet on the line), then a vTaskDelay of one timer period plus the delay
-    (ending on a tick)."""
+    chunk of the packet on the line); the next command follows at once (no delay)."""
 
     index: int
     command: ProgramCommand
@@ -95,8 +94,7 @@ def plan_program(
         if isinstance(q, Unreachable):
             logger = len(frame(Logger(q.reason), profile))
             chunk = config.uart_tx_chunk
-            sent = now + ik_ms + wire_ms((logger - 1) // chunk * chunk)
-            end: float = math.floor(sent) + SkipTicks(command.delay, config.speed_timer_period)
+            end: float = now + ik_ms + wire_ms((logger - 1) // chunk * chunk)
             steps.append(PlannedCommand(index, command, end - now, q.reason))
             now = end
             continue

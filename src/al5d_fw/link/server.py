@@ -529,7 +529,8 @@ class Server:
 
     def summary(self) -> str:
         """Virtual and wall time, bytes both ways, lag, resets, one line per endpoint (bytes
-        in, out, discarded), warnings (text lines)."""
+        in, out, discarded), warnings, the health monitors' report (text lines; called once
+        the board thread has stopped, or it reads a board that is running)."""
         stats = self.stats()
         lag = stats.lag
         lines = [
@@ -545,6 +546,8 @@ class Server:
         ]
         lines += [endpoint.report() for endpoint in self._endpoints]
         lines += [f"warning: {text}" for text in stats.warnings]
+        if self._board is not None:
+            lines += self._board.health_report().lines()
         return "\n".join(lines)
 
 

@@ -225,11 +225,16 @@ def _no_host(cycle: int, byte: int) -> None:
     """The default TX line: nothing listens at the other end."""
 
 
+def _no_overrun(cycle: int) -> None:
+    """The default overrun hook: nobody counts lost bytes."""
+
+
 class Uart3:
     """UART3: register methods named after the registers, plus the host side of the line.
 
     ``host_rx`` is the host's end of the TX line: it gets (cycle, byte) for every byte whose
-    stop bit ends, after the observers. Events are built only when an observer listens."""
+    stop bit ends, after the observers; ``on_overrun`` gets the cycle of every byte lost to a
+    full RX FIFO (OE). Events are built only when an observer listens."""
 
     def __init__(
         self,
@@ -237,8 +242,10 @@ class Uart3:
         raise_irq: Callable[[], None] = _no_irq,
         rank: int = 1,
         host_rx: Callable[[int, int], None] = _no_host,
+        on_overrun: Callable[[int], None] = _no_overrun,
     ) -> None:
         self._clock = clock
+        self._on_overrun = on_overrun
         self._raise_irq = raise_irq
         self._rank = rank
         self._host_rx = host_rx
@@ -338,6 +345,7 @@ class Uart3:
         """The receive shift register hands ``byte`` to the RX FIFO (UM10360 14.4.8 OE)."""
         if len(self._rx) >= self._depth:
             self._overrun = True
+            self._on_overrun(cycle)
             if self._observers:
                 self._emit(ByteReceived(cycle, byte, True))
             if self._ier & IER_RLS:

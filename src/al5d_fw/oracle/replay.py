@@ -46,11 +46,16 @@ ERR_COULD_NOT_ALLOCATE = -1
 class Replay:
     """One scenario run: the kernel, the scenario's objects by name and the event list."""
 
-    def __init__(self, scenario: Spec, fast_forward: bool = True) -> None:
+    def __init__(self, scenario: Spec, fast_forward: bool = True, strict: bool = False) -> None:
+        """``strict``: the kernel's strict option (``Kernel(strict=True)``); the recordings
+        are of the real V7.6.0 kernel, which is the default."""
         self.scenario = scenario
         self.events: list[Event] = []
         self.kernel = Kernel(
-            scenario_config(scenario), trace=self._on_kernel_event, fast_forward=fast_forward
+            scenario_config(scenario),
+            trace=self._on_kernel_event,
+            fast_forward=fast_forward,
+            strict=strict,
         )
         self.state = RunState(self.kernel)
 
@@ -320,9 +325,9 @@ class Replay:
         return woken
 
 
-def replay(scenario: Spec, fast_forward: bool = True) -> list[Event]:
+def replay(scenario: Spec, fast_forward: bool = True, strict: bool = False) -> list[Event]:
     """Run ``scenario`` on the kernel model; the observed events in the recorded format."""
-    return Replay(scenario, fast_forward).run()
+    return Replay(scenario, fast_forward, strict).run()
 
 
 def replay_file(
@@ -332,16 +337,18 @@ def replay_file(
     with_diagnostics: bool = True,
     fast_forward: bool = True,
     stream: TextIO | None = None,
+    strict: bool = False,
 ) -> int:
     """``al5d-fw rtos-replay``: replay a scenario file; exit status (0 ok, 1 differs).
 
     Without ``out`` the events are printed one JSON object per line; with it they are
     written as a recording (``{"scenario", "observed"}``). ``compare`` checks them against
     the file's own ``observed`` list and prints "identical" or the first difference.
+    ``strict``: replay on a strict kernel (:class:`Replay`).
     """
     stream = stream if stream is not None else sys.stdout
     scenario, recorded = load_scenario_file(path)
-    observed = replay(scenario, fast_forward)
+    observed = replay(scenario, fast_forward, strict)
     if out is not None:
         document = {"scenario": scenario.data, "observed": observed}
         out.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")

@@ -5,20 +5,58 @@ the thesis leaves open live here, in one frozen value, with the emulator's defau
 :data:`DEFAULT_PROFILE`: little-endian fields, CRC-16/ARC sent low byte first (CRC1), a
 receive buffer of 1 + 1600 + 2 unescaped bytes, at most 100 program commands, speed 1..100 %,
 every field in its physical unit (all :class:`FieldScales` 1).
+
+A profile the firmware cannot run is refused at construction (ValueError naming the field,
+the value and what is allowed): a receive buffer shorter than :data:`MIN_PACKET_LENGTH`,
+``max_commands`` below 1, a speed outside :data:`SPEED_RANGE` or ``speed_min > speed_max``,
+a field scale below 1.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal, get_args
 
-from al5d_fw.fixmath.c_int import INT32_MAX, INT32_MIN
-from al5d_fw.protocol.messages import Quantity
+from al5d_fw.fixmath.c_int import INT32_MAX
+from al5d_fw.protocol.messages import MessageId, Quantity
+from al5d_fw.protocol.spec import MESSAGE_SPECS, MessageSpec
 
 ByteOrder = Literal["little", "big"]
 
 CRC_WIDTH = 16
 """The packet carries two CRC bytes (CRC1, CRC2), so the wire CRC is 16 bits wide."""
+ID_BYTES = 1
+"""Bytes of the ID that starts every packet."""
+CRC_BYTES = CRC_WIDTH // 8
+"""Bytes of CRC after the data (none after an ID without data)."""
+
+SPEED_RANGE = (1, INT32_MAX)
+"""The speeds the firmware can run, in percent, inclusive: at least 1 (MoveTicks divides by
+the speed's match counts, 0 ends in a division by zero, and a negative step drives the ramp
+away from its target) and at most what SPEED's int32 field carries."""
+
+
+def packet_length(data_length: int) -> int:
+    """Unescaped bytes of a packet with ``data_length`` data bytes: the ID, the data and,
+    when there is data, CRC1 CRC2."""
+    return ID_BYTES + data_length + (CRC_BYTES if data_length else 0)
+
+
+def _longest_bounded(specs: Mapping[MessageId, MessageSpec]) -> MessageSpec:
+    """The message whose longest packet is the longest among those with a maximum data
+    length: every message but INSTR, whose length ``max_commands`` bounds."""
+    bounded = [spec for spec in specs.values() if spec.length.maximum is not None]
+    return max(bounded, key=lambda spec: packet_length(spec.length.maximum or 0))
+
+
+LONGEST_BOUNDED = _longest_bounded(MESSAGE_SPECS)
+"""TASKLIST: 100 data bytes at most (``TaskList.MAX_LEN``), the longest but INSTR."""
+MIN_PACKET_LENGTH = packet_length(LONGEST_BOUNDED.length.maximum or 0)
+"""The smallest receive buffer (``max_packet_length``, unescaped bytes) the firmware can run
+with: :data:`LONGEST_BOUNDED`'s longest packet, 1 + 100 + 2 = 103 bytes. The firmware frames
+its replies with the same profile, so with less SendPacket fails on the TASKLIST reply to
+QTASKLIST. SLIP escapes do not count: the receiver buffers unescaped bytes."""
 
 
 @dataclass(frozen=True)
@@ -51,6 +89,14 @@ CRC16_CCITT_FALSE = CrcParams("CRC-16/CCITT-FALSE", 16, 0x1021, 0xFFFF, False, F
 """A common alternative (catalogue name CRC-16/IBM-3740): check("123456789") = 0x29B1."""
 
 
+_UNITS: Mapping[Quantity, str] = {
+    "length": "mm",
+    "angle": "degree",
+    "speed": "percent",
+    "delay": "ms",
+}
+
+
 @dataclass(frozen=True)
 class FieldScales:
     """Wire units per physical unit of each :data:`~al5d_fw.protocol.messages.Quantity`,
@@ -76,7 +122,10 @@ class FieldScales:
                 kind = type(value).__name__
                 raise TypeError(f"FieldScales.{quantity} must be an int, not {kind}")
             if not 1 <= value <= INT32_MAX:
-                raise ValueError(f"FieldScales.{quantity} = {value} is outside 1..{INT32_MAX}")
+                raise ValueError(
+                    f"FieldScales.{quantity} = {value} is outside 1..{INT32_MAX} "
+                    f"(wire units per {_UNITS[quantity]})"
+                )
 
     def of(self, quantity: Quantity | None) -> int:
         """The scale of ``quantity``; 1 for an unscaled field (None)."""
@@ -97,11 +146,12 @@ class WireProfile:
     - ``byteorder``: byte order of every multi-byte data field (int16, int32, uint32).
     - ``crc``: the CRC over the data bytes; must be 16 bits wide.
     - ``crc_byteorder``: "little" sends the CRC's low byte first (as CRC1).
-    - ``max_packet_length``: the firmware's receive buffer (ID + data + CRC); longer packets
-      are dropped as overlong.
-    - ``max_commands``: the most commands an INSTR program may carry.
+    - ``max_packet_length``: the firmware's receive buffer (ID + data + CRC), bytes, at least
+      :data:`MIN_PACKET_LENGTH` (103); longer packets are dropped as overlong.
+    - ``max_commands``: the most commands an INSTR program may carry, at least 1.
     - ``speed_min``, ``speed_max``: the accepted speed range, inclusive (SPEED and the speed
-      field of every program command), in percent: checked on the physical value.
+      field of every program command), in percent: checked on the physical value. Both lie
+      in :data:`SPEED_RANGE` (1..INT32_MAX) and ``speed_min <= speed_max``.
     - ``scales``: wire units per physical unit of each field (:class:`FieldScales`), for a
       GUI that sends, say, tenths of a mm. Messages always hold physical units (what the
       firmware computes with). Encoding multiplies by the scale; a product outside the
@@ -129,15 +179,37 @@ class WireProfile:
                 raise ValueError(f"WireProfile.{field} must be 'little' or 'big'")
         if self.crc.width != CRC_WIDTH:
             raise ValueError(f"WireProfile.crc must be {CRC_WIDTH} bits wide, not {self.crc.width}")
-        if self.max_packet_length < 1:
-            raise ValueError("WireProfile.max_packet_length must be at least 1 (the ID byte)")
-        if self.max_commands < 0:
-            raise ValueError("WireProfile.max_commands must not be negative")
-        if not INT32_MIN <= self.speed_min <= self.speed_max <= INT32_MAX:
-            raise ValueError("WireProfile speed range must be int32 with speed_min <= speed_max")
         if not isinstance(self.scales, FieldScales):
             kind = type(self.scales).__name__
             raise TypeError(f"WireProfile.scales must be a FieldScales, not {kind}")
+        for field in ("max_packet_length", "max_commands", "speed_min", "speed_max"):
+            value = getattr(self, field)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise TypeError(f"WireProfile.{field} must be an int, not {type(value).__name__}")
+        if self.max_packet_length < MIN_PACKET_LENGTH:
+            raise ValueError(
+                f"WireProfile.max_packet_length = {self.max_packet_length} is below "
+                f"{MIN_PACKET_LENGTH}: the receive buffer must hold the longest "
+                f"{LONGEST_BOUNDED.id.name} packet, {MIN_PACKET_LENGTH} bytes"
+            )
+        if self.max_commands < 1:
+            raise ValueError(
+                f"WireProfile.max_commands = {self.max_commands} is below 1: "
+                "an INSTR program must be allowed at least 1 command"
+            )
+        low, high = SPEED_RANGE
+        for field in ("speed_min", "speed_max"):
+            value = getattr(self, field)
+            if not low <= value <= high:
+                raise ValueError(
+                    f"WireProfile speed range: {field} = {value} is outside {low}..{high} "
+                    "(percent; the firmware divides by the speed and ramps by it)"
+                )
+        if self.speed_min > self.speed_max:
+            raise ValueError(
+                "WireProfile speed range must be int32 with speed_min <= speed_max, "
+                f"not {self.speed_min}..{self.speed_max}"
+            )
 
 
 DEFAULT_PROFILE = WireProfile()

@@ -12,7 +12,8 @@ Laid out like the kernel sources, to be read side by side with them:
 - :mod:`~al5d_fw.rtos.kernel`: the ARM_CM3 port (PendSV, SysTick, interrupts, CPU time) and
   :class:`~al5d_fw.rtos.kernel.Kernel`, the entry point.
 - :mod:`~al5d_fw.rtos.calls`, :mod:`~al5d_fw.rtos.trace`: how task code and trace sinks talk
-  to the kernel.
+  to the kernel; :mod:`~al5d_fw.rtos.observer`: the trace-macro hooks a run-time monitor
+  implements (the board's health monitors, :mod:`al5d_fw.health`).
 
 The real-kernel oracle's scenario format and its replay on the model (``al5d-fw rtos-replay``)
 are :mod:`al5d_fw.oracle`, which sits above the kernel. ``al5d_fw.rtos.scenario`` and

@@ -1,8 +1,9 @@
 """How task code talks to the kernel model: kernel calls, signals and the errors it raises.
 
 A task body is a generator that yields a :class:`KernelCall` for every API call that may
-block or switch; the kernel runs the call's own generator (the kernel-side code) and sends
-the call's return value back into the body. Kernel-side generators yield a :class:`Signal`
+block or switch; the kernel runs the call's own generator (the kernel-side code), or the
+few calls that need none itself (see KernelCall), and sends the call's return value back
+into the body. Kernel-side generators yield a :class:`Signal`
 to the dispatcher when the running task stops running zero-time code. The kernel functions
 that may switch are plain (``yield_within_api`` returns whether another task was selected),
 so a switch point in kernel code reads ``if kernel.yield_within_api(): yield SWITCHED``.
@@ -37,13 +38,31 @@ KernelGen = Generator[Signal, None, Any]
 
 
 class KernelCall:
-    """One API call yielded by a task body: ``name`` for messages, ``gen`` the kernel code."""
+    """One API call yielded by a task body: ``name`` for messages, ``gen`` the kernel code.
 
-    __slots__ = ("gen", "name")
+    Calls without ``gen`` have kernel code the dispatcher runs itself: with ``cycles`` the
+    running task computes that long (Kernel.compute); with ``yields`` the code is
+    portYIELD_WITHIN_API only (vTaskDelay(0)); otherwise the call is done at once: its
+    kernel code ran when the call was made (the body yields it at once, so nothing runs in
+    between) and ``result`` is its return value. Those last two hold no state of their
+    own: one object serves every call with that outcome.
+    """
 
-    def __init__(self, name: str, gen: KernelGen) -> None:
+    __slots__ = ("cycles", "gen", "name", "result", "yields")
+
+    def __init__(
+        self,
+        name: str,
+        gen: KernelGen | None = None,
+        result: Any = None,
+        yields: bool = False,
+        cycles: int | None = None,
+    ) -> None:
         self.name = name
         self.gen = gen
+        self.result = result
+        self.yields = yields
+        self.cycles = cycles
 
     def __repr__(self) -> str:
         return f"KernelCall({self.name})"

@@ -19,7 +19,14 @@ HEAP_SIZE_RANGE = (32, 2**31 - 1)
 
 @dataclass(frozen=True)
 class FreeRTOSConfig:
-    """The kernel configuration; every field names its FreeRTOSConfig.h macro."""
+    """The kernel configuration; every field names its FreeRTOSConfig.h macro.
+
+    A configuration the kernel cannot run is a ValueError naming the field, the value and
+    what is allowed: clocks below 1 Hz, a CPU clock that is not a whole multiple (at least
+    once) of the tick rate (:attr:`cycles_per_tick` >= 1), a heap outside
+    :data:`HEAP_SIZE_RANGE` or not one of :data:`HEAP_SCHEMES`, stacks, the timer queue or
+    the task name length below 1, 1..32 priorities with the timer task's below them.
+    """
 
     cpu_clock_hz: int = 100_000_000  # configCPU_CLOCK_HZ
     tick_rate_hz: int = 1000  # configTICK_RATE_HZ
@@ -35,8 +42,19 @@ class FreeRTOSConfig:
     heap: int = 2  # which of heap_1.c, heap_2.c, heap_4.c is linked
 
     def __post_init__(self) -> None:
-        if self.cpu_clock_hz < 1 or self.tick_rate_hz < 1:
-            raise ValueError("cpu_clock_hz and tick_rate_hz must be positive")
+        for name in ("cpu_clock_hz", "tick_rate_hz"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be positive, not {getattr(self, name)} Hz")
+        if self.cpu_clock_hz < self.tick_rate_hz:
+            raise ValueError(
+                f"cpu_clock_hz {self.cpu_clock_hz} is below tick_rate_hz {self.tick_rate_hz}: "
+                "cycles_per_tick must be at least 1"
+            )
+        if self.cpu_clock_hz % self.tick_rate_hz:
+            raise ValueError(
+                f"cpu_clock_hz {self.cpu_clock_hz} must be a whole multiple of "
+                f"tick_rate_hz {self.tick_rate_hz}"
+            )
         low, high = HEAP_SIZE_RANGE
         if not low <= self.total_heap_size <= high:
             raise ValueError(
@@ -50,11 +68,12 @@ class FreeRTOSConfig:
         if not 1 <= self.max_priorities <= 32:
             raise ValueError(f"max_priorities must be 1..32, not {self.max_priorities}")
         if not 0 <= self.timer_task_priority < self.max_priorities:
-            raise ValueError("timer_task_priority must be below max_priorities")
+            raise ValueError(
+                f"timer_task_priority must be 0..{self.max_priorities - 1} (below "
+                f"max_priorities), not {self.timer_task_priority}"
+            )
         if self.max_task_name_len < 1:
-            raise ValueError("max_task_name_len must be at least 1")
-        if self.cpu_clock_hz % self.tick_rate_hz:
-            raise ValueError("cpu_clock_hz must be a whole multiple of tick_rate_hz")
+            raise ValueError(f"max_task_name_len must be at least 1, not {self.max_task_name_len}")
 
     @property
     def cycles_per_tick(self) -> int:

@@ -31,6 +31,7 @@ Example (a task fed by an ISR)::
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 
 from al5d_fw.clock import Clock, Event
@@ -44,6 +45,7 @@ from al5d_fw.rtos.calls import (
 )
 from al5d_fw.rtos.config import FreeRTOSConfig
 from al5d_fw.rtos.heap import Heap
+from al5d_fw.rtos.observer import NO_OBSERVER, KernelObserver
 from al5d_fw.rtos.queue import (
     Queue,
     QueueType,
@@ -68,6 +70,13 @@ InterruptHandler = Callable[[], bool]
 """An ISR: uses only FromISR calls; returns True to request a switch at its exit."""
 
 
+@functools.lru_cache(maxsize=256, typed=True)
+def _compute_call(cycles: int) -> KernelCall:
+    """The call of compute(cycles): it holds no state, so one object serves them all (the
+    firmware computes a few fixed durations)."""
+    return KernelCall("compute", cycles=cycles)  # run_user_code runs _consume_gen's code
+
+
 class Kernel(TaskKernel):
     """A FreeRTOS V7.6.0 kernel on one Cortex-M3 with a shared virtual clock."""
 
@@ -80,11 +89,16 @@ class Kernel(TaskKernel):
         fast_forward: bool = True,
         stack_profile: Mapping[str, int] | None = None,
         setup_timer_interrupt: Callable[[], None] | None = None,
+        observer: KernelObserver = NO_OBSERVER,
+        strict: bool = False,
     ) -> None:
         """``stack_profile``: task name -> stack high-water mark (words) vTaskList reports;
         ``setup_timer_interrupt``: the port's vPortSetupTimerInterrupt, called as the
-        scheduler starts (a board programs its SysTick there)."""
-        super().__init__(config, clock, heap, trace, stack_profile)
+        scheduler starts (a board programs its SysTick there); ``observer``: the trace hooks
+        a run-time monitor implements (rtos.observer); ``strict``: also raise the
+        configASSERT errors of later kernels that V7.6.0 does not have (docs/rtos.md, "As
+        built (7.6.0) vs strict")."""
+        super().__init__(config, clock, heap, trace, stack_profile, observer, strict=strict)
         self._setup_timer_interrupt = setup_timer_interrupt
         self.timers = TimerService(self)
         self.fast_forward = fast_forward
@@ -157,7 +171,13 @@ class Kernel(TaskKernel):
 
     def run_call(self, call: KernelCall) -> object:
         """Run a kernel call from start-up code (before the scheduler, or in no task)."""
-        return self.run_now(call.gen)
+        if call.gen is not None:
+            return self.run_now(call.gen)
+        if call.cycles is not None:
+            return self.run_now(self._consume_gen(call.cycles))
+        if call.yields:  # portYIELD_WITHIN_API only (see KernelCall)
+            return self.run_now(self._yield_gen())
+        return call.result
 
     # ------------------------------------------------------- scheduler start
 
@@ -201,6 +221,7 @@ class Kernel(TaskKernel):
         self.timer_task = service
         self.scheduler_running = True
         self.tick_count = 0
+        self.observer.scheduler_started(self.running_task(), self.clock.now)
         if self._setup_timer_interrupt is not None:
             self._setup_timer_interrupt()
         self.clock.reschedule(self._systick_event, self.clock.now + self._cycles_per_tick)
@@ -229,14 +250,17 @@ class Kernel(TaskKernel):
 
     def compute(self, cycles: int) -> KernelCall:
         """The running task computes for ``cycles`` CPU cycles (interrupts may preempt)."""
-        self.require_task_context("compute")
+        if self.isr_depth:
+            self.require_task_context("compute")
         if cycles < 0:
             raise self.misuse("compute", f"{cycles} cycles")
-        return KernelCall("compute", self._consume_gen(cycles))
+        return _compute_call(cycles)
 
     def _consume_gen(self, cycles: int) -> KernelGen:
-        """Consume ``cycles`` of CPU time, preempted by whatever interrupts it."""
-        tcb = self.running_task()
+        """Consume ``cycles`` of CPU time, preempted by whatever interrupts it (for run_call:
+        run_user_code has this code written out)."""
+        tcb = self.current
+        assert tcb is not None, "no current task"
         tcb.remaining_cycles = cycles
         while tcb.remaining_cycles != 0:
             yield CONSUME
@@ -324,7 +348,13 @@ class Kernel(TaskKernel):
 
     def resume(self, now: int) -> int | None:
         """Run pxCurrentTCB's zero-time code until the running task consumes time: the cycle
-        its computation ends, or None while it waits (the idle task)."""
+        its computation ends, or None while it waits (the idle task).
+
+        The code runs at one cycle, ``now``: the zero-time budget's count (count_step) starts
+        again here when ``now`` is a new cycle, and run_user_code only counts its calls."""
+        if now != self._steps_cycle:
+            self._steps_cycle = now
+            self._steps = 0
         while True:
             tcb = self.current
             assert tcb is not None and tcb.main is not None
@@ -366,8 +396,9 @@ class Kernel(TaskKernel):
 
         Afterwards the task's code resumes only when it has something to do: another task
         was selected, or its CPU time is used up (``remaining_cycles`` 0). A task still
-        computing (in ``_consume_gen``) would only yield Signal.CONSUME again, so resuming
-        it changes nothing. Nor does resuming the idle task when :meth:`_idle_only_waits`:
+        computing (its compute call, in run_user_code) would only yield Signal.CONSUME
+        again, so resuming it changes nothing. Nor does resuming the idle task when
+        :meth:`_idle_only_waits`:
         its loop would only set ``remaining_cycles`` back to None and wait again, so that is
         done here."""
         tcb = self.current
@@ -380,6 +411,8 @@ class Kernel(TaskKernel):
             and self._fast_forward_ticks(tcb, now, end)
         ):
             event.action()
+        if now >= self.observer.due:
+            self.observer.check(now)
         if self.current is not tcb:
             return True
         if end is None and self._idle_only_waits(tcb):
@@ -486,6 +519,8 @@ class Kernel(TaskKernel):
         other = clock.peek()  # the SysTick is popped: the next other event
         if other is not None and other.cycle <= bound:
             bound = other.cycle - 1
+        if self.observer.due <= bound:  # the observer's check comes with a stepped tick
+            bound = self.observer.due - 1
         batch = (bound - first) // cycles_per_tick + 1
         if batch < count:
             if batch <= 0:

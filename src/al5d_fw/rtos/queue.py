@@ -7,7 +7,9 @@ FromISR calls are plain and return ``(result, higher_priority_task_woken)``.
 
 Queue locking (xRxLock / xTxLock) only matters when an interrupt runs between the
 vTaskSuspendAll and prvUnlockQueue of a blocking call. Kernel code takes no virtual time in
-this model, so no interrupt can run there and the locked window is empty.
+this model, so no interrupt can run there and the locked window is empty. (The one call that
+stays in that window, a block time with the scheduler suspended, never returns in 7.6.0: see
+TaskKernel.require_queue_block_allowed.)
 """
 
 from __future__ import annotations
@@ -56,6 +58,11 @@ class CopyPosition(enum.Enum):
 MUTEX = QueueType.MUTEX
 SEND_TO_BACK = CopyPosition.SEND_TO_BACK
 OVERWRITE = CopyPosition.OVERWRITE
+
+GIVE_PASSED = KernelCall("xSemaphoreGive", result=PD_PASS)
+TAKE_PASSED = KernelCall("xSemaphoreTake", result=PD_PASS)
+TAKE_FAILED = KernelCall("xSemaphoreTake", result=ERR_QUEUE_EMPTY)
+"""Semaphore calls done when made (see KernelCall): one object for each outcome."""
 
 Item = bytes | tuple[object, ...] | None
 """What a caller sends or receives: bytes, a tuple (with a format), None (semaphores)."""
@@ -182,13 +189,39 @@ class Queue:
         return self._send_call("xQueueOverwrite", item, 0, OVERWRITE)
 
     def give(self) -> KernelCall:
-        """xSemaphoreGive: pdTRUE, or pdFALSE when already available / full."""
+        """xSemaphoreGive: pdTRUE, or pdFALSE when already available / full.
+
+        A mutex given by a task that does not hold it: 7.6.0 does not check (later kernels
+        assert), so the give succeeds, and prvCopyDataToQueue disinherits the holder (back
+        to its base priority, at the end of that ready list, wherever it was: blocked too)
+        and clears it. A strict kernel raises instead, the mutex left as it was.
+        """
         kernel = self.kernel
         holder = self.mutex_holder
-        if self.queue_type is MUTEX and holder is not None and holder is not kernel.current:
+        if (
+            kernel.strict
+            and self.queue_type is MUTEX
+            and holder is not None
+            and holder is not kernel.current
+        ):
             raise kernel.misuse("xSemaphoreGive", f"mutex {self.name!r} is held by {holder.name!r}")
         if kernel.isr_depth:
             kernel.require_task_context("xSemaphoreGive")
+        if (
+            not self.item_size
+            and self.messages_waiting < self.length
+            and not self.waiting_to_receive.length
+            and kernel.trace is None
+            and kernel._steps < kernel.zero_time_budget
+        ):
+            # Done at once (no trace to report to): generic_send's first round, which finds
+            # room and no task to wake, so it neither blocks nor yields. Not when this call
+            # is the one over the zero-time budget: run_user_code stops before running it.
+            if self.queue_type is MUTEX:
+                self.copy_data_to_queue(None, SEND_TO_BACK)
+            else:  # prvCopyDataToQueue of a semaphore only counts
+                self.messages_waiting += 1
+            return GIVE_PASSED
         # _send_call written out (the hottest give path); no data: what _encode returns.
         stored = None if not self.item_size else self._encode("xSemaphoreGive", None)
         gen = self.generic_send(stored, 0, SEND_TO_BACK)
@@ -210,7 +243,8 @@ class Queue:
     def generic_send(
         self, stored: object, ticks_to_wait: int, position: CopyPosition
     ) -> Generator[Signal, None, int]:
-        """xQueueGenericSend."""
+        """xQueueGenericSend (a block time under vTaskSuspendAll: 7.6.0 never returns, see
+        TaskKernel.require_queue_block_allowed)."""
         kernel = self.kernel
         timeout = None
         while True:
@@ -227,6 +261,7 @@ class Queue:
                     yield SWITCHED
                 return PD_PASS
             if ticks_to_wait == 0:
+                self._send_failed()
                 return ERR_QUEUE_FULL
             if timeout is None:
                 if (
@@ -242,6 +277,7 @@ class Queue:
                 if timed_out:
                     if kernel.resume_all_no_yield() and kernel.yield_within_api():
                         yield SWITCHED
+                    self._send_failed()
                     return ERR_QUEUE_FULL
             if self.messages_waiting == self.length:
                 kernel.place_on_event_list(self.waiting_to_send, ticks_to_wait)
@@ -264,6 +300,20 @@ class Queue:
         kernel = self.kernel
         if kernel.isr_depth:
             kernel.require_task_context("xSemaphoreTake")
+        if kernel.trace is None and kernel._steps < kernel.zero_time_budget:
+            # Done at once when generic_receive's first round neither blocks nor yields (as
+            # give): something to take and no sender to wake, or nothing and no block time.
+            if self.messages_waiting > 0:
+                if not self.waiting_to_send.length:
+                    if self.item_size:  # the copy is dropped: pvBuffer is NULL
+                        self.items.popleft()
+                    self.messages_waiting -= 1
+                    if self.queue_type is MUTEX:
+                        self.mutex_holder = kernel.current
+                    return TAKE_PASSED
+            elif timeout == 0:
+                self._receive_failed()
+                return TAKE_FAILED
         gen = self.generic_receive(None, timeout, False)
         if kernel.trace is None:
             return KernelCall("xSemaphoreTake", gen)
@@ -285,7 +335,8 @@ class Queue:
     ) -> Generator[Signal, None, int]:
         """xQueueGenericReceive: the result; the copy received is appended to ``buffer``.
 
-        ``buffer`` is pvBuffer: None for xSemaphoreTake, which wants no copy.
+        ``buffer`` is pvBuffer: None for xSemaphoreTake, which wants no copy. A block time
+        under vTaskSuspendAll: as xQueueGenericSend.
         """
         kernel = self.kernel
         timeout = None
@@ -313,6 +364,7 @@ class Queue:
                     yield SWITCHED
                 return PD_PASS
             if ticks_to_wait == 0:
+                self._receive_failed()
                 return ERR_QUEUE_EMPTY
             if timeout is None:
                 if (
@@ -328,6 +380,7 @@ class Queue:
                 if timed_out:
                     if kernel.resume_all_no_yield() and kernel.yield_within_api():
                         yield SWITCHED
+                    self._receive_failed()
                     return ERR_QUEUE_EMPTY
             if self.messages_waiting == 0:
                 if self.queue_type is MUTEX:
@@ -338,6 +391,21 @@ class Queue:
                     yield SWITCHED
             elif kernel.resume_all_no_yield() and kernel.yield_within_api():
                 yield SWITCHED
+
+    def _send_failed(self) -> None:
+        """traceQUEUE_SEND_FAILED / _FROM_ISR_FAILED, for a queue of items: one is lost
+        (a semaphore given while full loses nothing)."""
+        if self.item_size:
+            self.kernel.observer.queue_send_failed(self.name, self.kernel.clock.now)
+
+    def _receive_failed(self) -> None:
+        """traceQUEUE_RECEIVE_FAILED: the running task got nothing."""
+        kernel = self.kernel
+        running = kernel.current  # running_task written out
+        assert running is not None, "no current task"
+        kernel.observer.queue_receive_failed(
+            self.name, self.queue_type is MUTEX, running, kernel.clock.now
+        )
 
     def messages_waiting_get(self) -> int:
         """uxQueueMessagesWaiting."""
@@ -370,6 +438,7 @@ class Queue:
     def generic_send_from_isr(self, stored: object, position: CopyPosition) -> tuple[int, bool]:
         """xQueueGenericSendFromISR."""
         if self.messages_waiting >= self.length and position is not OVERWRITE:
+            self._send_failed()
             return ERR_QUEUE_FULL, False
         self.copy_data_to_queue(stored, position)
         woken = bool(self.waiting_to_receive.length) and self.kernel.remove_from_event_list(

@@ -13,6 +13,7 @@ from typing import Any, TypeVar
 
 from al5d_fw.clock import Clock
 from al5d_fw.rtos.calls import (
+    CONSUME,
     SWITCHED,
     KernelAssertError,
     KernelCall,
@@ -29,6 +30,7 @@ from al5d_fw.rtos.config import (
 )
 from al5d_fw.rtos.heap import Heap, create_heap
 from al5d_fw.rtos.list import XList, list_remove
+from al5d_fw.rtos.observer import NO_OBSERVER, KernelObserver
 from al5d_fw.rtos.tcb import TCB, TaskState, frame_high_water_mark
 from al5d_fw.rtos.trace import TraceEvent, TraceSink
 
@@ -42,6 +44,8 @@ ZERO_TIME_BUDGET = 100_000
 The firmware's busiest cycle in the golden scenarios makes fewer than 60; a semaphore
 ping-pong of 10 000 rounds at one cycle makes 40 000.
 """
+DELAY_ZERO = KernelCall("vTaskDelay", yields=True)
+"""vTaskDelay(0): portYIELD_WITHIN_API only (one object for every such call)."""
 TimeOut = tuple[int, int]
 """xTIME_OUT: (xOverflowCount, xTimeOnEntering)."""
 ResultT = TypeVar("ResultT")
@@ -54,7 +58,13 @@ _STATE_CHARS = {
 
 
 class TaskKernel:
-    """The scheduler state and task API of tasks.c (one instance is one kernel)."""
+    """The scheduler state and task API of tasks.c (one instance is one kernel).
+
+    By default the kernel does what V7.6.0 does where that version checks nothing (a mutex
+    given by a task that does not hold it, a block time or a delay while the scheduler is
+    suspended); with ``strict`` those raise :class:`KernelAssertError`, as later kernels'
+    configASSERTs do (docs/rtos.md, "As built (7.6.0) vs strict").
+    """
 
     def __init__(
         self,
@@ -63,8 +73,12 @@ class TaskKernel:
         heap: Heap | None = None,
         trace: TraceSink | None = None,
         stack_profile: Mapping[str, int] | None = None,
+        observer: KernelObserver = NO_OBSERVER,
+        strict: bool = False,
     ) -> None:
         self.config = config
+        self.strict = strict  # also the configASSERTs of later kernels (docs/rtos.md)
+        self.observer = observer
         self.stack_profile: Mapping[str, int] = stack_profile or {}
         self.clock = clock if clock is not None else Clock()
         self.heap = heap if heap is not None else create_heap(config)
@@ -159,14 +173,22 @@ class TaskKernel:
             raise self.misuse(call, "this call blocks: yield it from a task body")
 
     def require_queue_block_allowed(self, call: str, ticks_to_wait: int) -> None:
-        """configASSERT before a queue call blocks: in a task body, scheduler not suspended.
+        """Before a queue call first blocks: it must run in a task body; strict: the
+        scheduler must not be suspended either.
 
-        Blocking under vTaskSuspendAll would wait for ticks that are only pended (the loop of
-        xQueueGenericSend/Receive never times out and re-inserts the task in the event list).
-        Later kernels assert this at the call's entry; the model asserts when it would block.
+        V7.6.0's xQueueGenericSend / xQueueGenericReceive assert only their pointer
+        arguments. Called with a block time under vTaskSuspendAll, their loop runs on: pass 1
+        puts the task on the event list and on a delayed list (the suspended list for
+        portMAX_DELAY) while it keeps running (xTaskResumeAll only un-nests and returns
+        pdFALSE; the PendSV of portYIELD_WITHIN_API only sets xYieldPending); pass 2 finds
+        the same queue and no time passed (ticks are pended) and vListInserts the task's
+        event item a second time: the call never returns (:meth:`place_on_event_list`
+        diagnoses it). V8.0.0 added ``configASSERT( !( ( xTaskGetSchedulerState() ==
+        taskSCHEDULER_SUSPENDED ) && ( xTicksToWait != 0 ) ) )`` at the entry; strict raises
+        that error, when the call would block (a call that need not block still succeeds).
         """
         self.require_blocking_context(call)
-        if self.scheduler_suspended:
+        if self.scheduler_suspended and self.strict:
             raise self.misuse(
                 call, f"blocks ({ticks_to_wait} ticks) while the scheduler is suspended"
             )
@@ -219,6 +241,8 @@ class TaskKernel:
         if priority > self.top_ready_priority:
             self.top_ready_priority = priority
         self.ready_lists[priority].insert_end(tcb.generic_item)
+        if tcb is not self.current:  # traceMOVED_TASK_TO_READY_STATE
+            self.observer.moved_to_ready(tcb, self.clock.now)
 
     def running_task(self) -> TCB:
         """pxCurrentTCB (there is always one once a task exists)."""
@@ -254,6 +278,7 @@ class TaskKernel:
             if priority > self.top_ready_priority:
                 self.top_ready_priority = priority
             self.ready_lists[priority].insert_end(unblocked.generic_item)
+            self.observer.moved_to_ready(unblocked, self.clock.now)
         else:
             self.pending_ready_list.insert_end(unblocked.event_item)
         if unblocked.priority >= current.priority:
@@ -262,15 +287,59 @@ class TaskKernel:
         return False
 
     def place_on_event_list(self, event_list: XList[TCB], ticks_to_wait: int) -> None:
-        """vTaskPlaceOnEventList: priority-ordered waiter; portMAX_DELAY -> suspended list."""
+        """vTaskPlaceOnEventList: priority-ordered waiter; portMAX_DELAY -> suspended list.
+
+        The running task's event item must be in no list yet: 7.6.0's vListInsert of an
+        item still listed links it to itself (corrupting its list), which the model does
+        not follow; it raises the diagnosis of :meth:`listed_twice_error` instead.
+        """
         current = self.current
         assert current is not None, "no current task"
-        event_list.insert(current.event_item)
+        item = current.event_item
+        if item.container is not None:
+            raise self.listed_twice_error(event_list, item.container)
+        event_list.insert(item)
         list_remove(current.generic_item)
         if ticks_to_wait == PORT_MAX_DELAY:
             self.suspended_list.insert_end(current.generic_item)
         else:
             self.add_current_task_to_delayed_list((self.tick_count + ticks_to_wait) & TICK_MASK)
+
+    def listed_twice_error(
+        self, event_list: XList[TCB], listed_in: XList[TCB]
+    ) -> ZeroTimeLoopError | KernelAssertError:
+        """The error when the running task would wait on ``event_list`` while its event
+        item is still in ``listed_in`` (what 7.6.0 does next, the model cannot follow).
+
+        Under the caller's vTaskSuspendAll (nested in the loop's own) this is the second pass
+        of a queue call's loop that blocked with the scheduler suspended
+        (:meth:`require_queue_block_allowed`). V7.6.0 never returns from that call: this
+        pass's vListInsert links the item to itself and the next pass's vListInsert walks
+        that self-link for ever, the scheduler and the queue locked (only interrupts run,
+        and every tick is pended). Kernel code takes no time in the model, so the call is a
+        loop at one cycle: a :class:`ZeroTimeLoopError`.
+
+        Otherwise the task was made ready while it still waited on an event, which 7.6.0
+        allows in one way: a mutex given by a task that does not hold it disinherits the
+        holder, and vTaskPriorityDisinherit moves the holder to a ready list from wherever it
+        was, blocked or not. Its queue call then blocks again with its item still listed:
+        a :class:`KernelAssertError` (the lists are left as they were).
+        """
+        task = self.running_task().name
+        if self.scheduler_suspended > 1:  # the queue call's loop suspends it once itself
+            return ZeroTimeLoopError(
+                f"task {task!r}: blocks while the scheduler is suspended: FreeRTOS 7.6.0 "
+                "never returns from this call (its loop vListInserts the task's event item, "
+                f"already in {listed_in.name}, a second time, then spins in vListInsert for "
+                f"ever): a loop at tick {self.systicks} (cycle {self.clock.now}) without "
+                "virtual time advancing (a strict kernel reports it when the call first blocks)"
+            )
+        return self.misuse(
+            "vTaskPlaceOnEventList",
+            f"task {task!r} would wait on {event_list.name} while its event item is still in "
+            f"{listed_in.name} (it was made ready while waiting, as a mutex given by a task "
+            "that does not hold it does to a blocked holder): 7.6.0 corrupts the list here",
+        )
 
     def place_on_event_list_restricted(self, event_list: XList[TCB], ticks_to_wait: int) -> None:
         """vTaskPlaceOnEventListRestricted: waiter at the end, always on a delayed list."""
@@ -326,6 +395,8 @@ class TaskKernel:
             selected = owner
         if selected is not previous:
             self.context_switches += 1
+            still_ready = previous.generic_item.container is self.ready_lists[previous.priority]
+            self.observer.task_switched(previous, selected, still_ready, self.clock.now)
         if self.trace is not None:
             if selected is previous:
                 self.emit("resched", {})
@@ -384,6 +455,7 @@ class TaskKernel:
                     if priority > self.top_ready_priority:
                         self.top_ready_priority = priority
                     ready_lists[priority].insert_end(head)
+                    self.observer.moved_to_ready(tcb, self.clock.now)
                     if priority >= current_priority:
                         switch_required = True
             if ready_lists[current.priority].length > 1 and self.config.use_time_slicing:
@@ -460,6 +532,7 @@ class TaskKernel:
         """pvPortMalloc inside vTaskSuspendAll / xTaskResumeAll (heap_1, 2 and 4)."""
         self.suspend_all()
         address = self.heap.malloc(size)
+        self.observer.heap_allocated(self.heap.free_bytes(), self.clock.now)  # traceMALLOC
         yield from self.resume_all_gen()
         return address
 
@@ -516,6 +589,7 @@ class TaskKernel:
             self.current = tcb
         self.task_number += 1
         tcb.number = self.task_number
+        self.observer.task_created(tcb, self.clock.now)
         self.add_task_to_ready_list(tcb)
         if self.trace is not None:
             self.emit(
@@ -580,7 +654,6 @@ class TaskKernel:
             assert body_factory is not None
             body = body_factory()
         value: Any = None
-        clock = self.clock
         while True:
             try:
                 call = body.send(value)
@@ -590,19 +663,36 @@ class TaskKernel:
                 raise KernelAssertError(
                     f"task {tcb.name!r}: yielded {call!r}, which is not a kernel call"
                 )
-            # count_step written out (once per kernel call: the hottest path there is)
-            if clock.now != self._steps_cycle:
-                self._steps_cycle = clock.now
-                self._steps = 1
-            else:
-                self._steps += 1
-                if self._steps > self.zero_time_budget:
-                    raise self.zero_time_error()
+            # count_step written out (once per kernel call: the hottest path there is); user
+            # code runs inside Kernel.resume, at one cycle, which starts the count of a new one
+            steps = self._steps + 1
+            self._steps = steps
+            if steps > self.zero_time_budget:
+                raise self.zero_time_error()
             try:
-                value = yield from call.gen
-            except KernelAssertError as error:
+                gen = call.gen
+                if gen is not None:
+                    value = yield from gen
+                elif call.cycles is not None:  # compute: Kernel._consume_gen written out
+                    current = self.current
+                    assert current is not None, "no current task"
+                    current.remaining_cycles = call.cycles
+                    while current.remaining_cycles != 0:
+                        yield CONSUME
+                    value = None
+                else:  # done when made, or portYIELD_WITHIN_API only (see KernelCall)
+                    value = call.result
+                    if call.yields:  # yield_within_api written out
+                        if self.no_switch_depth:
+                            self.yield_pending = True
+                        else:
+                            caller = self.current
+                            self.switch_context()
+                            if self.current is not caller:
+                                yield SWITCHED
+            except (KernelAssertError, ZeroTimeLoopError) as error:
                 text = str(error).removeprefix(f"task {tcb.name!r}: ")
-                raise KernelAssertError(f"task {tcb.name!r}: {call.name}: {text}") from None
+                raise type(error)(f"task {tcb.name!r}: {call.name}: {text}") from None
         if body_factory is not None:
             raise self.misuse("prvTaskExitError", f"the body of task {tcb.name!r} returned")
 
@@ -613,8 +703,16 @@ class TaskKernel:
         return task if task is not None else self.running_task()
 
     def delay(self, ticks: int) -> KernelCall:
-        """vTaskDelay(ticks): wake at now + ticks; 0 only yields."""
-        self.require_task_context("vTaskDelay")
+        """vTaskDelay(ticks): wake at now + ticks; 0 only yields.
+
+        Under vTaskSuspendAll (7.6.0 has no check) the task goes on the delayed list, the
+        PendSV only sets xYieldPending and the task runs on until xTaskResumeAll; strict
+        raises there, as V8.0.0's configASSERT( uxSchedulerSuspended == 0 ) does.
+        """
+        if self.isr_depth:
+            self.require_task_context("vTaskDelay")
+        if ticks == 0:  # only portYIELD_WITHIN_API: the dispatcher runs it, no generator
+            return DELAY_ZERO
         self._check_ticks("vTaskDelay", "delay", ticks)
         return KernelCall("vTaskDelay", self._delay_gen(ticks))
 
@@ -622,6 +720,8 @@ class TaskKernel:
         already_yielded = False
         if ticks > 0:
             self.require_blocking_context("vTaskDelay")
+            if self.scheduler_suspended and self.strict:
+                raise self.misuse("vTaskDelay", "delays while the scheduler is suspended")
             self.suspend_all()
             time_to_wake = (self.tick_count + ticks) & TICK_MASK
             self._remove_current_from_ready_list()
@@ -631,13 +731,18 @@ class TaskKernel:
             yield SWITCHED
 
     def delay_until(self, previous_wake_time: int, increment: int) -> KernelCall:
-        """vTaskDelayUntil: returns the new *pxPreviousWakeTime (ticks)."""
+        """vTaskDelayUntil: returns the new *pxPreviousWakeTime (ticks).
+
+        Under vTaskSuspendAll: as :meth:`delay` (strict raises, as V8.0.0 does).
+        """
         self.require_task_context("vTaskDelayUntil")
         self._check_ticks("vTaskDelayUntil", "increment", increment)
         return KernelCall("vTaskDelayUntil", self._delay_until_gen(previous_wake_time, increment))
 
     def _delay_until_gen(self, previous: int, increment: int) -> Generator[Signal, None, int]:
         self.require_blocking_context("vTaskDelayUntil")
+        if self.scheduler_suspended and self.strict:
+            raise self.misuse("vTaskDelayUntil", "delays while the scheduler is suspended")
         self.suspend_all()
         now = self.tick_count
         time_to_wake = (previous + increment) & TICK_MASK
@@ -666,12 +771,18 @@ class TaskKernel:
     def _suspend_gen(self, task: TCB | None) -> KernelGen:
         tcb = self.handle(task)
         self._check_alive("vTaskSuspend", tcb)
+        self._leave_ready(tcb)
         list_remove(tcb.generic_item)
         if tcb.event_item.container is not None:
             list_remove(tcb.event_item)
         self.suspended_list.insert_end(tcb.generic_item)
         if tcb is self.current and self.yield_within_api():
             yield SWITCHED
+
+    def _leave_ready(self, tcb: TCB) -> None:
+        """Tell the observer that a ready task, not the running one, leaves its ready list."""
+        if tcb is not self.current and tcb.generic_item.container is self.ready_lists[tcb.priority]:
+            self.observer.left_ready(tcb, self.clock.now)
 
     def _check_alive(self, call: str, tcb: TCB) -> None:
         container = tcb.generic_item.container
@@ -751,6 +862,7 @@ class TaskKernel:
     def _delete_gen(self, task: TCB | None) -> KernelGen:
         tcb = self.handle(task)
         self._check_alive("vTaskDelete", tcb)
+        self._leave_ready(tcb)
         list_remove(tcb.generic_item)
         if tcb.event_item.container is not None:
             list_remove(tcb.event_item)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from typing import Any
 
 from al5d_fw.rtos.calls import KernelGen
 from al5d_fw.rtos.list import XListItem
@@ -36,6 +37,7 @@ class TCB:
         "generic_item",
         "halted",
         "main",
+        "monitor",
         "name",
         "number",
         "priority",
@@ -67,6 +69,9 @@ class TCB:
         self.halted: AssertionError | None = None
         self.tcb_address: int | None = None
         self.stack_address: int | None = None
+        self.monitor: Any = None
+        """The kernel observer's own record of this task (rtos.observer); the kernel never
+        reads it."""
 
     def __repr__(self) -> str:
         return f"TCB({self.name!r}, priority={self.priority}, number={self.number})"

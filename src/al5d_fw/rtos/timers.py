@@ -240,6 +240,8 @@ class TimerService:
                     timer, (next_expire_time + timer.period) & TICK_MASK, time_now, next_expire_time
                 ):
                     yield from self._command_gen(timer, TimerCommand.START, next_expire_time, 0)
+                late = (time_now - next_expire_time) & TICK_MASK
+                kernel.observer.timer_expired(timer.name, timer.period, late, kernel.clock.now)
                 body = timer.callback(timer)  # pxTimer->pxCallbackFunction( pxTimer )
                 if body is not None:
                     assert kernel.current is not None
@@ -279,7 +281,7 @@ class TimerService:
             next_expire_time = timers.head().value
             timer = timers.head_owner()
             list_remove(timer.list_item)
-            yield from self._call_callback(timer)
+            yield from self._call_callback(timer, next_expire_time, time_now)
             if timer.auto_reload:
                 reload_time = (next_expire_time + timer.period) & TICK_MASK
                 if reload_time > next_expire_time:
@@ -329,7 +331,8 @@ class TimerService:
                 if self._insert_timer_in_active_list(
                     timer, (message.value + timer.period) & TICK_MASK, time_now, message.value
                 ):
-                    yield from self._call_callback(timer)
+                    expire_time = (message.value + timer.period) & TICK_MASK
+                    yield from self._call_callback(timer, expire_time, time_now)
                     if timer.auto_reload:
                         yield from self._command_gen(
                             timer,
@@ -345,7 +348,11 @@ class TimerService:
             elif message.command is TimerCommand.DELETE:
                 yield from kernel.free_gen(timer.address)
 
-    def _call_callback(self, timer: Timer) -> KernelGen:
+    def _call_callback(self, timer: Timer, expire_time: int, time_now: int) -> KernelGen:
+        """Call an expired timer's callback (traceTIMER_EXPIRED first); ticks."""
+        kernel = self.kernel
+        late = (time_now - expire_time) & TICK_MASK
+        kernel.observer.timer_expired(timer.name, timer.period, late, kernel.clock.now)
         body = timer.callback(timer)
         if body is not None:
             yield from self.kernel.run_user_code(self.kernel.running_task(), body)

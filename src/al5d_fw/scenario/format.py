@@ -19,7 +19,7 @@ import tomllib
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast, get_args
+from typing import TypeVar, cast, get_args
 
 from al5d_fw.board import CYCLES_PER_MS
 from al5d_fw.errors import Al5dError
@@ -34,7 +34,7 @@ from al5d_fw.firmware.fixed_point import (
     with_profile,
 )
 from al5d_fw.fixmath import ATAN_PROFILES, SINE_PROFILES
-from al5d_fw.fixmath.c_int import INT32_MIN
+from al5d_fw.health.limits import HealthSpecError, parse_fail_on
 from al5d_fw.host import ProgramFileError, load_program
 from al5d_fw.protocol import (
     CRC16_ARC,
@@ -94,7 +94,8 @@ WIRE_INT_KEYS = tuple(
 WIRE_KEYS = ("byteorder", "crc_byteorder", "crc", *WIRE_INT_KEYS, "scales")
 SCALE_KEYS = tuple(field.name for field in dataclasses.fields(FieldScales))
 """The FieldScales a ``[wire.scales]`` table may set (integers >= 1)."""
-TOP_KEYS = ("scenario", "board", "wire", ACTION)
+HEALTH_KEYS = ("fail_on",)
+TOP_KEYS = ("scenario", "board", "wire", "health", ACTION)
 CONDITIONS = ("idle", "led on", "led off", "pwm on", "pwm off", "replies >= N", "reply NAME")
 """The vocabulary of ``until`` (N a whole number, NAME a MessageId name)."""
 
@@ -172,7 +173,9 @@ class Action:
 class Scenario:
     """A parsed scenario; times in CPU cycles. ``end_at`` (absolute) or ``end_after`` (after the
     last action ended) is the end of the run; ``source`` names the file in messages and
-    ``board_line`` is the line of its ``[board]`` table (1 without one)."""
+    ``board_line`` is the line of its ``[board]`` table (1 without one); ``fail_on``: the
+    ``[health]`` table's monitors that fail the run, with their thresholds
+    (al5d_fw.health.limits: cycles for starvation, else counts or a rate per second)."""
 
     name: str
     description: str
@@ -185,6 +188,7 @@ class Scenario:
     end_after: int
     end_line: int
     board_line: int = 1
+    fail_on: Mapping[str, int] = dataclasses.field(default_factory=dict)
 
     def with_fixmath(self, sine: str | None = None, atan: str | None = None) -> Scenario:
         """The same scenario with another sine and/or atan2 profile (ValueError if unknown)."""
@@ -207,6 +211,7 @@ def describe_cycle(cycle: int) -> str:
 
 Table = Mapping[str, object]
 LineOf = Callable[[str], int]
+_T = TypeVar("_T")
 
 
 class _Context:
@@ -230,14 +235,17 @@ class _Context:
                     f"unknown key {key!r} in {where} (allowed: {', '.join(allowed)})",
                 )
 
-    def integer(self, table: Table, key: str, line_of: LineOf, minimum: int = 0) -> int | None:
-        """``table[key]`` as an int >= ``minimum``, None when absent."""
+    def integer(
+        self, table: Table, key: str, line_of: LineOf, minimum: int | None = 0
+    ) -> int | None:
+        """``table[key]`` as an int >= ``minimum`` (None: any int, the constructor it goes
+        to checks it), None when absent."""
         if key not in table:
             return None
         value = table[key]
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(line_of(key), f"{key} must be an integer, not {_toml_type(value)}")
-        if value < minimum:
+        if minimum is not None and value < minimum:
             raise self.error(line_of(key), f"{key} = {value} is below {minimum}")
         return value
 
@@ -286,6 +294,20 @@ def _header_table(ctx: _Context, document: Table, key: str, allowed: Collection[
     return table
 
 
+def _constructed(
+    ctx: _Context, build: Callable[[], _T], keys: Collection[str], line_of: LineOf, line: int
+) -> _T:
+    """``build()`` (a configuration's constructor, the one check of its values), its
+    ValueError a ScenarioError at the line of the one key of ``keys`` its message names,
+    else at ``line`` (the table's)."""
+    try:
+        return build()
+    except ValueError as error:
+        text = str(error)
+        named = [key for key in keys if re.search(rf"\b{re.escape(key)}\b", text)]
+        raise ctx.error(line_of(named[0]) if len(named) == 1 else line, text) from None
+
+
 def _wire_profile(ctx: _Context, document: Table) -> WireProfile:
     table = _header_table(ctx, document, "wire", WIRE_KEYS)
 
@@ -306,7 +328,7 @@ def _wire_profile(ctx: _Context, document: Table) -> WireProfile:
             raise ctx.error(line_of("crc"), f"crc {crc!r} is not one of {', '.join(CRCS)}")
         changes["crc"] = CRCS[crc]
     for key in WIRE_INT_KEYS:
-        number = ctx.integer(table, key, line_of, minimum=INT32_MIN)
+        number = ctx.integer(table, key, line_of, minimum=None)
         if number is not None:
             changes[key] = number
     scales_line = line_of("scales")
@@ -314,10 +336,13 @@ def _wire_profile(ctx: _Context, document: Table) -> WireProfile:
         scales_line = ctx.map.table_line("wire.scales")
     if "scales" in table:
         changes["scales"] = _field_scales(ctx, table["scales"], scales_line)
-    try:
-        profile = dataclasses.replace(DEFAULT_PROFILE, **changes)  # type: ignore[arg-type]
-    except ValueError as error:
-        raise ctx.error(ctx.map.table_line("wire"), str(error)) from None
+    profile = _constructed(
+        ctx,
+        lambda: dataclasses.replace(DEFAULT_PROFILE, **changes),  # type: ignore[arg-type]
+        [key for key in changes if key != "scales"],
+        line_of,
+        ctx.map.table_line("wire"),
+    )
     _check_replies_fit(ctx, profile, scales_line)
     return profile
 
@@ -358,7 +383,7 @@ def _field_scales(ctx: _Context, value: object, table_line: int) -> FieldScales:
     ctx.check_keys(table, SCALE_KEYS, "[wire.scales]", line_of)
     changes: dict[str, int] = {}
     for key in SCALE_KEYS:
-        number = ctx.integer(table, key, line_of, minimum=1)
+        number = ctx.integer(table, key, line_of, minimum=None)
         if number is not None:
             try:
                 FieldScales(**{key: number})
@@ -407,9 +432,6 @@ def _kinematics_config(ctx: _Context, table: Table, line_of: LineOf) -> Kinemati
     return math
 
 
-_CONFIG_MINIMUM = {"heap_calibration_bytes": 0}
-
-
 def _firmware_config(ctx: _Context, document: Table, profile: WireProfile) -> FirmwareConfig:
     table = _header_table(ctx, document, "board", BOARD_KEYS)
 
@@ -418,18 +440,22 @@ def _firmware_config(ctx: _Context, document: Table, profile: WireProfile) -> Fi
 
     changes: dict[str, object] = {"math": _kinematics_config(ctx, table, line_of)}
     for key in CONFIG_KEYS:
-        number = ctx.integer(table, key, line_of, minimum=_CONFIG_MINIMUM.get(key, 1))
+        number = ctx.integer(table, key, line_of, minimum=None)
         if number is not None:
             changes[key] = number
-    speed = changes.get("start_speed", DEFAULT_CONFIG.start_speed)
-    if not profile.speed_min <= cast(int, speed) <= profile.speed_max:
-        reason = f"start_speed {speed} is outside {profile.speed_min}..{profile.speed_max}"
+    config = _constructed(
+        ctx,
+        lambda: dataclasses.replace(DEFAULT_CONFIG, **changes),  # type: ignore[arg-type]
+        [key for key in changes if key != "math"],
+        line_of,
+        ctx.map.table_line("board"),
+    )
+    if not profile.speed_min <= config.start_speed <= profile.speed_max:
+        reason = (
+            f"start_speed {config.start_speed} is outside {profile.speed_min}..{profile.speed_max}"
+        )
         raise ctx.error(line_of("start_speed"), reason)
-    chunk = changes.get("uart_tx_chunk", DEFAULT_CONFIG.uart_tx_chunk)
-    if cast(int, chunk) > DEFAULT_CONFIG.uart_tx_chunk:
-        reason = f"uart_tx_chunk {chunk} exceeds the {DEFAULT_CONFIG.uart_tx_chunk}-byte TX FIFO"
-        raise ctx.error(line_of("uart_tx_chunk"), reason)
-    return dataclasses.replace(DEFAULT_CONFIG, **changes)  # type: ignore[arg-type]
+    return config
 
 
 @dataclass(frozen=True)
@@ -472,6 +498,27 @@ def _scenario_table(ctx: _Context, document: Table) -> _Head:
         end_after=0 if absolute else end_value * scale,
         end_line=line_of(end_key),
     )
+
+
+def _health(ctx: _Context, document: Table) -> dict[str, int]:
+    """``[health] fail_on``: a --fail-on spec (a string) or a list of its items."""
+    table = _header_table(ctx, document, "health", HEALTH_KEYS)
+    if "fail_on" not in table:
+        return {}
+    line = ctx.map.key_line("health", "fail_on")
+    value = table["fail_on"]
+    spec: str | list[str]
+    if isinstance(value, list) and all(isinstance(item, str) for item in value):
+        spec = cast(list[str], value)
+    elif isinstance(value, str):
+        spec = value
+    else:
+        reason = f"fail_on must be a string or an array of strings, not {_toml_type(value)}"
+        raise ctx.error(line, reason)
+    try:
+        return parse_fail_on(spec)
+    except HealthSpecError as error:
+        raise ctx.error(line, f"fail_on: {error}") from None
 
 
 # ------------------------------------------------------------------ [[action]]
@@ -694,6 +741,7 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir: Path | None 
     profile = _wire_profile(ctx, document)
     config = _firmware_config(ctx, document, profile)
     head = _scenario_table(ctx, document)
+    fail_on = _health(ctx, document)
     actions = _actions(ctx, document, profile)
     _check_times(ctx, actions, head)
     return Scenario(
@@ -708,6 +756,7 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir: Path | None 
         end_after=head.end_after,
         end_line=head.end_line,
         board_line=ctx.map.key_line("", "board"),
+        fail_on=fail_on,
     )
 
 

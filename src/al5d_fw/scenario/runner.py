@@ -24,6 +24,7 @@ from al5d_fw.board import CYCLES_PER_MS, Board
 from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import FirmwareStartError
+from al5d_fw.health import DEFAULT_LIMITS, Crossing, HealthReport, Limits
 from al5d_fw.protocol import Rejection, WireProfile
 from al5d_fw.protocol.profile import UNSCALED
 from al5d_fw.scenario.format import (
@@ -48,7 +49,8 @@ it: a test runs the same scenario in other slices)."""
 @dataclass(frozen=True)
 class RunSummary:
     """What a run did: virtual time (CPU cycles), trace events by kind, board replies by
-    name (``bad`` for a packet the host could not decode), resets, the trace written."""
+    name (``bad`` for a packet the host could not decode), resets, the trace written, the
+    health monitors' report and the monitors that fail the run (``fail_on``)."""
 
     scenario: str
     end_cycle: int
@@ -56,6 +58,12 @@ class RunSummary:
     replies: Mapping[str, int]
     resets: int
     trace_path: Path | None
+    health: HealthReport
+    fail_on: frozenset[str] = frozenset()
+
+    def failures(self) -> list[Crossing]:
+        """The limits crossed by the monitors in ``fail_on`` (the run failed if any)."""
+        return self.health.failures(self.fail_on)
 
     def lines(self) -> list[str]:
         """The summary as text lines."""
@@ -69,6 +77,7 @@ class RunSummary:
         ]
         if self.trace_path is not None:
             out.append(f"trace: {self.trace_path}")
+        out.extend(self.health.lines())
         return out
 
 
@@ -271,7 +280,13 @@ def _sink(trace_path: Path | None, header: TraceHeader) -> Iterator[TraceWriter 
         yield writer
 
 
-def _board(scenario: Scenario, recorder: TraceRecorder, kinematics: Kinematics | None) -> Board:
+def _board(
+    scenario: Scenario,
+    recorder: TraceRecorder,
+    kinematics: Kinematics | None,
+    limits: Limits,
+    strict_kernel: bool,
+) -> Board:
     """A new board for the scenario, the recorder attached; its C configuration compiled
     and started (BuildError, ConfigError, UserCodeError) unless ``kinematics`` are given."""
     try:
@@ -280,6 +295,8 @@ def _board(scenario: Scenario, recorder: TraceRecorder, kinematics: Kinematics |
             config=scenario.config,
             trace=recorder.kernel_sink,
             kinematics=kinematics,
+            health_limits=limits,
+            strict_kernel=strict_kernel,
         )
     except FirmwareStartError as error:
         reason = f"the firmware does not start: {error}"
@@ -308,12 +325,17 @@ def run_scenario(
     progress: bool = False,
     slice_cycles: int = SLICE_CYCLES,
     kinematics: Kinematics | None = None,
+    fail_on: Mapping[str, int] | None = None,
+    strict_kernel: bool = False,
 ) -> RunSummary:
     """Run ``scenario`` on a new board; write its trace to ``trace_path`` (None: no file;
     ``.gz``: gzip). ``verbose`` (or the scenario's own ``verbose``) adds the kernel events;
     ``progress`` shows a bar over virtual time on stderr when it is a terminal;
     ``kinematics``: the scenario's configuration already opened, reused (e.g. one C child
-    process for many runs; the board resets it first, as at power-on).
+    process for many runs; the board resets it first, as at power-on); ``fail_on``: monitors
+    that fail the run (al5d_fw.health.parse_fail_on), over the scenario's own ``[health]``
+    ones; their thresholds replace the default limits (the trace's ``health`` lines);
+    ``strict_kernel``: Board(strict_kernel=True).
 
     Raises ScenarioError (file:line) for an ``until`` that times out, a time already passed,
     or a firmware that does not start; BuildError or ConfigError when the configuration's C
@@ -331,7 +353,9 @@ def run_scenario(
         recorder = TraceRecorder(
             _discard if writer is None else writer.write, verbose=verbose, profile=scenario.profile
         )
-        with _board(scenario, recorder, kinematics) as board:
+        thresholds = {**scenario.fail_on, **(fail_on or {})}
+        limits = DEFAULT_LIMITS.overridden(thresholds)
+        with _board(scenario, recorder, kinematics, limits, strict_kernel) as board:
             end = _Player(scenario, board, recorder, bar, slice_cycles).play()
     replies = Counter(
         "bad" if isinstance(reply.message, Rejection) else reply.message.id.name
@@ -344,4 +368,6 @@ def run_scenario(
         replies=dict(sorted(replies.items())),
         resets=len(board.resets),
         trace_path=trace_path,
+        health=board.health_report(),
+        fail_on=frozenset(thresholds),
     )

@@ -15,6 +15,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from al5d_fw.board import Board, BoardEvent, BoardReset, Reply
+from al5d_fw.health import Crossing
 from al5d_fw.mcu import LED_PIN, LED_PORT, PinLevelChanged
 from al5d_fw.mcu.pwm import (
     TCR_COUNTER_ENABLE,
@@ -111,9 +112,16 @@ class TraceRecorder:
         self.sink(TraceEvent(cycle, kind, fields))
 
     def attach(self, board: Board) -> None:
-        """Record ``board``'s state now (:meth:`snapshot`), then subscribe to its events."""
+        """Record ``board``'s state now (:meth:`snapshot`), then subscribe to its events and
+        to its health monitors' crossings (a ``health`` line when a limit is crossed)."""
         self.snapshot(board)
         board.subscribe(self._board_event)
+        board.health.listeners.append(lambda crossing: self.health(board.now, crossing))
+
+    def health(self, cycle: int, crossing: Crossing) -> None:
+        """A ``health`` line: the monitors saw ``crossing`` at ``cycle`` (the limit itself
+        was crossed at the line's ``crossed`` cycle, at or before it)."""
+        self._emit(cycle, "health", crossing.fields())
 
     def snapshot(self, board: Board) -> None:
         """The state a subscriber cannot see change before it subscribes (the start-up code
