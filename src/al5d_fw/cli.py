@@ -150,6 +150,7 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         import time
 
         from al5d_fw.health import parse_fail_on
+        from al5d_fw.json_file import write_json
         from al5d_fw.mcu.clocking import CCLK_HZ
         from al5d_fw.scenario import DEMO_SCENARIO, load_scenario, run_scenario
         from al5d_fw.user_c.options import math_from_args
@@ -173,7 +174,7 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             speed = summary.end_cycle / CCLK_HZ / max(wall, 1e-9)
             print(f"wall time: {wall:.2f} s ({speed:.0f} x real time)")
         if args.health_json is not None:
-            _write_json(args.health_json, summary.health.to_json(summary.fail_on))
+            write_json(args.health_json, summary.health.to_json(summary.fail_on))
         failures = summary.failures()
         for crossing in failures:
             print(f"al5d-fw run: health: {crossing.line()}", file=sys.stderr)
@@ -215,14 +216,6 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     add_c_arguments(p)
     p.set_defaults(handler=run)
-
-
-def _write_json(path: os.PathLike[str], document: dict[str, object]) -> None:
-    """Write ``document`` as indented JSON, keys in their order (the same bytes each run)."""
-    import json
-
-    with open(path, "w", encoding="utf-8") as file:
-        file.write(json.dumps(document, indent=2) + "\n")
 
 
 def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

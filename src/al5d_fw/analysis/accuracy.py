@@ -59,7 +59,6 @@ from al5d_fw.analysis.stats import (
     ErrorStats,
     check_output_dir,
     check_output_file,
-    write_json,
 )
 from al5d_fw.analysis.sweep import Grid, PoseSource, chunks, source_from_options
 from al5d_fw.firmware.common import CENTI, JointAngles, Pose
@@ -70,6 +69,7 @@ from al5d_fw.firmware.fixed_point import (
 )
 from al5d_fw.firmware.kinematic import Kinematics, PortKinematics, Unreachable
 from al5d_fw.firmware.pwm import CALIBRATION
+from al5d_fw.json_file import write_json
 from al5d_fw.user_c.options import math_from_args
 
 PORT = PortKinematics()

@@ -36,9 +36,10 @@ import numpy as np
 import numpy.typing as npt
 
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
-from al5d_fw.analysis.stats import check_output_file, write_json
+from al5d_fw.analysis.stats import check_output_file
 from al5d_fw.analysis.sweep import PoseSource, chunks, source_from_options
 from al5d_fw.firmware.fixed_point import KinematicsConfig, overlay_config, parse_config, with_c
+from al5d_fw.json_file import write_json
 from al5d_fw.scenario import load_scenario, run_scenario
 from al5d_fw.trace import DiffResult, diff_traces, pwm_changes
 

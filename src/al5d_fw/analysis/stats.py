@@ -7,7 +7,6 @@ index, so the worst cases are the same on every run.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,11 +92,6 @@ def _pct_key(p: float) -> str:
 
 def _round(v: float) -> float:
     return round(v, 6)
-
-
-def write_json(path: Path | str, data: dict[str, Any]) -> None:
-    """Write a report as indented JSON (keys in insertion order) and a newline."""
-    Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
 def check_output_file(path: Path, option: str) -> None:

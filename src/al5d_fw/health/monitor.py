@@ -99,7 +99,8 @@ class HealthMonitor:
         self.crossings: list[Crossing] = []
         self._crossed: set[tuple[str, str]] = set()
         self.tasks: dict[str, TaskHealth] = {}
-        self._by_tcb: dict[TCB, TaskHealth] = {}
+        self._booted: list[TaskHealth] = []
+        """The records of this boot's tasks, in creation order (each TCB.monitor is one)."""
         self._starvation = limits.starvation
         self._running: TaskHealth | None = None
         self._switched_in_at = 0
@@ -134,7 +135,7 @@ class HealthMonitor:
         if task is None:
             task = TaskHealth(tcb.name, tcb.priority, tcb.stack_high_water)
             self.tasks[tcb.name] = task
-        self._by_tcb[tcb] = task
+        self._booted.append(task)
         tcb.monitor = task
         limit = self.limits.stack
         if limit is not None and tcb.stack_high_water < limit:
@@ -145,8 +146,8 @@ class HealthMonitor:
         """The first task runs; every other task is ready from now."""
         if self.started_at is None:
             self.started_at = now
-        task = self._by_tcb[running]
-        for other in self._by_tcb.values():
+        task: TaskHealth = running.monitor
+        for other in self._booted:
             if other is not task and other.ready_since is None:
                 self._ready(other, now)
         self._end_ready(task, now)
@@ -158,9 +159,9 @@ class HealthMonitor:
         running = self._running
         if running is not None:
             running.run_cycles += now - self._switched_in_at
-        for task in self._by_tcb.values():
+        for task in self._booted:
             self._end_ready(task, now)
-        self._by_tcb.clear()
+        self._booted.clear()
         self._running = None
         self._expired_timer = None
 
@@ -206,7 +207,7 @@ class HealthMonitor:
         if stretch > task.longest_ready:
             task.longest_ready = stretch
             task.longest_ready_start = since
-        limit = self.limits.starvation
+        limit = self._starvation
         if limit is not None and stretch >= limit:
             self._starved(task, since, limit)
 
@@ -216,10 +217,10 @@ class HealthMonitor:
 
     def check(self, now: int) -> None:
         """Starvation: every task Ready, not Running, for the limit or longer by ``now``."""
-        limit = self.limits.starvation
+        limit = self._starvation
         due = NEVER
         if limit is not None:
-            for task in self._by_tcb.values():
+            for task in self._booted:
                 since = task.ready_since
                 if since is None or (STARVATION, f"task {task.name}") in self._crossed:
                     continue

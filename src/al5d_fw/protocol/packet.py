@@ -44,16 +44,13 @@ from al5d_fw.protocol.messages import (
     Speed,
     TaskList,
 )
-from al5d_fw.protocol.profile import DEFAULT_PROFILE, FieldScales, WireProfile
+from al5d_fw.protocol.profile import CRC_BYTES, DEFAULT_PROFILE, FieldScales, WireProfile
 from al5d_fw.protocol.rejection import Rejection, RejectReason, overlong, reject
 from al5d_fw.protocol.slip import slip_encode
 from al5d_fw.protocol.spec import MessageSpec, lookup_spec
 
 Decoded = Message | Rejection
 """What a received packet turns into."""
-
-CRC_SIZE = 2
-"""CRC1 and CRC2."""
 
 _SPEED = RejectReason.SPEED_OUT_OF_RANGE
 
@@ -153,7 +150,7 @@ def encode_packet(message: Message, profile: WireProfile = DEFAULT_PROFILE) -> b
     data = encode_data(message, profile)
     packet = bytes((message.id,))
     if data:
-        packet += data + crc16(data, profile).to_bytes(CRC_SIZE, profile.crc_byteorder)
+        packet += data + crc16(data, profile).to_bytes(CRC_BYTES, profile.crc_byteorder)
     if len(packet) > profile.max_packet_length:
         raise ValueError(
             f"{message.id.name} packet of {len(packet)} bytes exceeds the receive buffer "
@@ -173,7 +170,10 @@ def _label(raw_id: int) -> str:
 
 
 def _crc_problem(packet: bytes, profile: WireProfile) -> Rejection | None:
-    data, received = packet[1:-CRC_SIZE], int.from_bytes(packet[-CRC_SIZE:], profile.crc_byteorder)
+    data, received = (
+        packet[1:-CRC_BYTES],
+        int.from_bytes(packet[-CRC_BYTES:], profile.crc_byteorder),
+    )
     computed = crc16(data, profile)
     if received == computed:
         return None
@@ -183,10 +183,10 @@ def _crc_problem(packet: bytes, profile: WireProfile) -> Rejection | None:
 
 def _length_problem(spec: MessageSpec, packet: bytes) -> Rejection | None:
     name, after_id = spec.id.name, len(packet) - 1
-    if 0 < after_id <= CRC_SIZE:
+    if 0 < after_id <= CRC_BYTES:
         text = f"{name}: {after_id} bytes after ID, too short for data + CRC"
         return reject(RejectReason.WRONG_LENGTH, text, int(spec.id))
-    data_length = max(after_id - CRC_SIZE, 0)
+    data_length = max(after_id - CRC_BYTES, 0)
     if spec.length.allows(data_length):
         return None
     text = f"{name}: {data_length} data bytes, expects {spec.length.describe()}"
@@ -242,7 +242,7 @@ _DECODERS: dict[type[Message], _Decoder] = {
 
 
 def _decode_known(spec: MessageSpec, packet: bytes, profile: WireProfile) -> Decoded:
-    data = packet[1:-CRC_SIZE] if len(packet) > 1 else b""
+    data = packet[1:-CRC_BYTES] if len(packet) > 1 else b""
     decoded = _DECODERS[spec.value_type](spec, data, profile)
     if isinstance(decoded, Rejection):
         return decoded
@@ -263,7 +263,7 @@ def decode_packet(packet: bytes, profile: WireProfile = DEFAULT_PROFILE) -> Deco
         raise ValueError("empty packet: a packet has at least its ID byte")
     if len(packet) > profile.max_packet_length:
         return overlong(len(packet), profile.max_packet_length)
-    if len(packet) > 1 + CRC_SIZE:
+    if len(packet) > 1 + CRC_BYTES:
         mismatch = _crc_problem(packet, profile)
         if mismatch is not None:
             return mismatch

@@ -29,7 +29,7 @@ CRC_WIDTH = 16
 ID_BYTES = 1
 """Bytes of the ID that starts every packet."""
 CRC_BYTES = CRC_WIDTH // 8
-"""Bytes of CRC after the data (none after an ID without data)."""
+"""Bytes of CRC after the data, CRC1 and CRC2 (none after an ID without data)."""
 
 SPEED_RANGE = (1, INT32_MAX)
 """The speeds the firmware can run, in percent, inclusive: at least 1 (MoveTicks divides by

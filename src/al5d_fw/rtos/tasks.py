@@ -682,14 +682,8 @@ class TaskKernel:
                     value = None
                 else:  # done when made, or portYIELD_WITHIN_API only (see KernelCall)
                     value = call.result
-                    if call.yields:  # yield_within_api written out
-                        if self.no_switch_depth:
-                            self.yield_pending = True
-                        else:
-                            caller = self.current
-                            self.switch_context()
-                            if self.current is not caller:
-                                yield SWITCHED
+                    if call.yields and self.yield_within_api():
+                        yield SWITCHED
             except (KernelAssertError, ZeroTimeLoopError) as error:
                 text = str(error).removeprefix(f"task {tcb.name!r}: ")
                 raise type(error)(f"task {tcb.name!r}: {call.name}: {text}") from None
@@ -717,16 +711,15 @@ class TaskKernel:
         return KernelCall("vTaskDelay", self._delay_gen(ticks))
 
     def _delay_gen(self, ticks: int) -> KernelGen:
-        already_yielded = False
-        if ticks > 0:
-            self.require_blocking_context("vTaskDelay")
-            if self.scheduler_suspended and self.strict:
-                raise self.misuse("vTaskDelay", "delays while the scheduler is suspended")
-            self.suspend_all()
-            time_to_wake = (self.tick_count + ticks) & TICK_MASK
-            self._remove_current_from_ready_list()
-            self.add_current_task_to_delayed_list(time_to_wake)
-            already_yielded = yield from self.resume_all_gen()
+        """vTaskDelay of ``ticks`` > 0 (a delay of 0 is :data:`DELAY_ZERO`)."""
+        self.require_blocking_context("vTaskDelay")
+        if self.scheduler_suspended and self.strict:
+            raise self.misuse("vTaskDelay", "delays while the scheduler is suspended")
+        self.suspend_all()
+        time_to_wake = (self.tick_count + ticks) & TICK_MASK
+        self._remove_current_from_ready_list()
+        self.add_current_task_to_delayed_list(time_to_wake)
+        already_yielded = yield from self.resume_all_gen()
         if not already_yielded and self.yield_within_api():
             yield SWITCHED
 
