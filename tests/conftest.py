@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -35,3 +38,39 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         default=False,
         help="rewrite the golden traces of golden/*.toml; tests whose trace changed fail",
     )
+
+
+FedFifo = Callable[[str, bytes], Path]
+
+
+@pytest.fixture
+def fed_fifo(tmp_path: Path) -> Iterator[FedFifo]:
+    """Make FIFOs in tmp_path: ``fed_fifo(name, line)``. Should anything open one for reading
+    (as a reader without the regular-file check does), a thread writes ``line`` and closes
+    it, so that such a reader fails instead of hanging."""
+    stop = threading.Event()
+    threads: list[threading.Thread] = []
+
+    def feed(path: Path, line: bytes) -> None:
+        while not stop.is_set():
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+            except OSError:  # ENXIO: nobody is reading
+                stop.wait(0.01)
+                continue
+            os.write(fd, line)
+            os.close(fd)
+            return
+
+    def make(name: str, line: bytes) -> Path:
+        path = tmp_path / name
+        os.mkfifo(path)
+        thread = threading.Thread(target=feed, args=(path, line), daemon=True)
+        thread.start()
+        threads.append(thread)
+        return path
+
+    yield make
+    stop.set()
+    for thread in threads:
+        thread.join(5)

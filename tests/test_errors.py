@@ -25,9 +25,10 @@ from al5d_fw.trace.format import TraceFormatError
 from al5d_fw.user_c.build import CompileError
 from al5d_fw.user_c.runtime import UserCodeError
 
-OUTSIDE_THE_ROOT = {"al5d_fw.board.SystemResetRequestError"}
+OUTSIDE_THE_ROOT = {"al5d_fw.board.SystemResetRequestError", "al5d_fw.interrupt.Terminated"}
 """Exceptions that are no errors: NVIC_SystemReset unwinds the running task to the board,
-which catches it; an ``except Al5dError`` in between must not swallow a reset."""
+which catches it; an ``except Al5dError`` in between must not swallow a reset. SIGTERM and
+SIGHUP are a KeyboardInterrupt (Terminated), which no ``except Exception`` may swallow."""
 
 
 def _name(cls: type) -> str:

@@ -19,7 +19,11 @@ Example::
 - Queries for the board's neighbours (serve, the scenario runner): :meth:`Board.next_activity`,
   :meth:`Board.next_check`, :meth:`Board.host_backlog`, :meth:`Board.idle`.
 - Output: :attr:`Board.replies` (what the MCU sent, decoded with the wire profile),
-  :attr:`Board.tx_bytes`, :meth:`Board.match_values`, :meth:`Board.pulse_widths_us`,
+  :attr:`Board.tx_bytes` (both bounded histories, :mod:`al5d_fw.history`: the last
+  ``keep_replies`` replies and ``keep_tx_bytes`` bytes are kept and every one is counted, so
+  a session of hours holds constant memory; ``None`` keeps everything, and
+  :meth:`Board.subscribe` sees every reply as it comes), :meth:`Board.match_values`,
+  :meth:`Board.pulse_widths_us`,
   :meth:`Board.outputs_enabled`, :meth:`Board.led`, :meth:`Board.joints`, :meth:`Board.pose`,
   :meth:`Board.state`, :attr:`Board.systick` (the SysTick registers the port programmed);
   :meth:`Board.subscribe` for every event as it happens.
@@ -47,6 +51,7 @@ from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import main
 from al5d_fw.firmware.serial_com import UART3_IRQHandler
 from al5d_fw.health import DEFAULT_LIMITS, HealthMonitor, HealthReport, Limits
+from al5d_fw.history import ByteHistory, History
 from al5d_fw.mcu import (
     CHANNELS,
     LED_PIN,
@@ -74,6 +79,11 @@ from al5d_fw.protocol import (
 from al5d_fw.rtos.kernel import Kernel
 from al5d_fw.rtos.trace import TraceSink
 from al5d_fw.user_c.runtime import UserCodeError, open_kinematics
+
+KEEP_REPLIES = 1_000
+"""Replies (and board resets) a Board keeps by default: about 0.5 MB of task lists."""
+KEEP_TX_BYTES = 65_536
+"""TX bytes a Board keeps by default."""
 
 
 def ms(milliseconds: int) -> int:
@@ -118,7 +128,10 @@ class Board:
     given: kinematics of the same configuration already opened (al5d_fw.user_c.runtime
     .open_kinematics), which the board resets (power-on) and leaves open at :meth:`close`.
     ``strict_kernel``: the kernel also raises the configASSERTs of later FreeRTOS versions
-    where V7.6.0 checks nothing (``Kernel(strict=True)``, docs/rtos.md).
+    where V7.6.0 checks nothing (``Kernel(strict=True)``, docs/rtos.md). ``keep_replies``,
+    ``keep_tx_bytes``: how many of the latest replies (and resets) and TX bytes
+    :attr:`replies`, :attr:`resets` and :attr:`tx_bytes` keep (None: all); every one is
+    counted (``len()``) at its absolute position.
     """
 
     def __init__(
@@ -130,6 +143,8 @@ class Board:
         kinematics: Kinematics | None = None,
         health_limits: Limits = DEFAULT_LIMITS,
         strict_kernel: bool = False,
+        keep_replies: int | None = KEEP_REPLIES,
+        keep_tx_bytes: int | None = KEEP_TX_BYTES,
     ) -> None:
         self.profile = profile
         self.health = HealthMonitor(health_limits)
@@ -147,9 +162,9 @@ class Board:
         )
         self.gpio = GpioPort(self.clock)
         self.systick = SysTick(self.clock)
-        self.replies: list[Reply] = []
-        self.tx_bytes = bytearray()
-        self.resets: list[BoardReset] = []
+        self.replies = History[Reply](keep_replies, "reply")
+        self.tx_bytes = ByteHistory(keep_tx_bytes, "TX byte")
+        self.resets = History[BoardReset](keep_replies, "board reset")
         self._observers: list[BoardObserver] = []
         self._host_receiver = PacketReceiver(profile)
         self._irq_event: Event | None = None
@@ -403,9 +418,12 @@ class Board:
         """The health monitors' figures and the limits crossed so far (docs/health.md)."""
         return self.health.report(self.clock.now)
 
-    def messages(self) -> list[Decoded]:
-        """The decoded replies so far, without their times."""
-        return [reply.message for reply in self.replies]
+    def messages(self, since: int | None = None) -> list[Decoded]:
+        """The decoded replies without their times: those from absolute position ``since``
+        on (``len(board.replies)`` earlier; DroppedError if some are no longer kept), or
+        every one kept (None)."""
+        replies = self.replies if since is None else self.replies[since:]
+        return [reply.message for reply in replies]
 
     def match_values(self) -> tuple[int, ...]:
         """Effective MR1..MR6 now (PWM counts at 25 MHz)."""

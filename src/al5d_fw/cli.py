@@ -528,7 +528,8 @@ EXIT_USER_C = 4
 EXIT_HEALTH = 5
 """Exit status of ``run --fail-on`` when a health monitor crossed its limit."""
 EXIT_INTERRUPTED = 130
-"""Exit status after Ctrl-C (128 + SIGINT)."""
+"""Exit status after Ctrl-C (128 + SIGINT); after SIGTERM 143, after SIGHUP 129 (128 + the
+signal, :func:`al5d_fw.interrupt.exit_status`)."""
 EXIT_BROKEN_PIPE = 141
 """Exit status when the reader of stdout went away (128 + SIGPIPE)."""
 
@@ -538,6 +539,7 @@ exit status."""
 
 _STOPPED = "al5d-fw: the emulated firmware stopped: {error}"
 FAILURES: dict[str, Failure] = {
+    "al5d_fw.interrupt.Terminated": ("al5d-fw: interrupted ({error})", EXIT_INTERRUPTED),
     "builtins.KeyboardInterrupt": ("al5d-fw: interrupted", EXIT_INTERRUPTED),
     "builtins.BrokenPipeError": ("", EXIT_BROKEN_PIPE),
     "al5d_fw.rtos.calls.KernelAssertError": (_STOPPED, EXIT_FIRMWARE),
@@ -599,6 +601,10 @@ def report_failure(error: BaseException, args: argparse.Namespace) -> int | None
     else:
         return None
     text, status = failure
+    if isinstance(error, KeyboardInterrupt):  # Ctrl-C, SIGTERM, SIGHUP: 128 + the signal
+        from al5d_fw.interrupt import exit_status
+
+        status = exit_status(error)
     if isinstance(error, BrokenPipeError):
         # The reader of stdout went away (``al5d-fw ... | head``): stop quietly, and keep
         # the interpreter's final flush from failing again (Python docs, signal module).
@@ -610,18 +616,28 @@ def report_failure(error: BaseException, args: argparse.Namespace) -> int | None
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
+    from al5d_fw.interrupt import stop_signals
+
+    with stop_signals():  # SIGTERM and SIGHUP stop the command as Ctrl-C does, from here on
+        try:
+            args = _parse(argv)
+        except KeyboardInterrupt as interrupt:  # while the arguments' modules load
+            return report_failure(interrupt, argparse.Namespace(command="")) or EXIT_INTERRUPTED
+        handler: Handler | None = getattr(args, "handler", None)
+        if handler is None:
+            build_parser().print_help(sys.stderr)
+            return 2
+        try:
+            return handler(args)
+        except BaseException as error:
+            status = report_failure(error, args)
+            if status is None:
+                raise
+            return status
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     from al5d_fw.user_c.options import join_option_values
 
     parser = build_parser()
-    args = parser.parse_args(join_option_values(sys.argv[1:] if argv is None else argv))
-    handler: Handler | None = getattr(args, "handler", None)
-    if handler is None:
-        parser.print_help(sys.stderr)
-        return 2
-    try:
-        return handler(args)
-    except BaseException as error:
-        status = report_failure(error, args)
-        if status is None:
-            raise
-        return status
+    return parser.parse_args(join_option_values(sys.argv[1:] if argv is None else argv))

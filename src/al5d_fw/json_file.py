@@ -7,7 +7,10 @@ import os
 from pathlib import Path
 from typing import Any
 
+from al5d_fw.output_file import write_output
+
 
 def write_json(path: os.PathLike[str] | str, data: dict[str, Any]) -> None:
-    """Write a report as indented JSON (keys in insertion order) and a newline."""
-    Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    """Write a report as indented JSON (keys in insertion order) and a newline, whole or not
+    at all (:func:`~al5d_fw.output_file.write_output`)."""
+    write_output(Path(path), json.dumps(data, indent=2) + "\n")

@@ -64,7 +64,7 @@ def exchange(board: Board, message: Message | bytes, timeout: int = ms(5_000)) -
     else:
         board.send_message(message)
     assert board.run_until_idle(timeout)
-    return board.messages()[before:]
+    return board.messages(before)
 
 
 def target_changes(

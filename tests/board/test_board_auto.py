@@ -77,7 +77,7 @@ def test_an_unreachable_command_is_skipped_with_logger() -> None:
     gap = changes[1][0] - changes[0][0]
     skipped = _interval(start, A)
     assert ms(skipped + 5) <= gap < ms(skipped + 8)
-    assert board.messages()[before:] == [Logger(REASON_TOO_FAR)]
+    assert board.messages(before) == [Logger(REASON_TOO_FAR)]
     assert board.state().led is LedState.ON
 
 
@@ -185,7 +185,7 @@ def test_reset_in_the_middle_of_a_program_restarts_the_board() -> None:
     resets = [e for e in events if isinstance(e, BoardReset)]
     assert len(resets) == 1 and resets[0].cause == "RESET message"
     assert resets[0].cycle > ms(200)  # virtual time goes on
-    assert board.messages()[before:] == [XyzAbg(*START_POSE.to_wire()), Angles(*_ik_start())]
+    assert board.messages(before) == [XyzAbg(*START_POSE.to_wire()), Angles(*_ik_start())]
     assert not board.outputs_enabled() and not board.led()
     assert board.state().program == ()
     assert target_changes(board, ms(1_000)) == []

@@ -219,7 +219,7 @@ def test_send_takes_any_bytes_like_or_ints() -> None:
         before = len(board.replies)
         board.send(data)
         assert board.run_until_idle(ms(1_000))
-        assert board.messages()[before:] == [FreeHeap(3008)]
+        assert board.messages(before) == [FreeHeap(3008)]
 
 
 def test_run_until_refuses_a_float_cycle() -> None:

@@ -145,7 +145,9 @@ def test_a_request_the_port_manager_cannot_parse_frees_the_slot(request_bytes: b
         assert address is not None
         with socket.create_connection(address, timeout=10) as raw:
             raw.sendall(IAC_SB_COM_PORT + request_bytes + IAC_SE)
-            wait_until(lambda: _noted(served.log, "bad Telnet sequence ignored"), "the report")
+            wait_until(
+                lambda: _noted(served.log, "malformed Telnet sequence skipped"), "the report"
+            )
         wait_until(lambda: _noted(served.log, " disconnected", "connection error"), "the end")
         with open_client(_url(address)) as port:
             assert request(port, Command(MessageId.QFREEHEAP), MessageId.FREEHEAP)

@@ -201,7 +201,8 @@ def test_bless_a_bad_scenario_exits_2_and_blesses_the_others(
     assert main(["bless", str(bad), str(good)]) == 2
     out, err = capsys.readouterr()
     assert err == f"al5d-fw bless: {bad}:4: unknown key 'speed' in [scenario] " + (
-        "(allowed: name, description, verbose, end_ms, end_after_ms, end_cycle)\n"
+        "(allowed: name, description, verbose, end_ms, end_after_ms, end_cycle, "
+        "max_virtual_time_h)\n"
     )
     assert out == f"{good}: new\n"
     assert not (tmp_path / "bad.trace").exists()

@@ -37,6 +37,7 @@ from al5d_fw.analysis.classes import (
 from al5d_fw.analysis.kinematic_np import R_Q0, REASON_TEXT
 from al5d_fw.analysis.sweep import Grid
 from al5d_fw.errors import Al5dError
+from al5d_fw.output_file import OutputFile
 
 MAPPED = (("q0", 0, "deg"), ("q1", 1, "deg"), ("q2", 2, "deg"), ("q3", 3, "deg"))
 END_EFFECTOR = ("end_effector", 8, "mm")
@@ -247,6 +248,10 @@ class XZMaps:
 
 
 def _save(fig: Any, path: Path, plt: Any) -> Path:
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    """``fig`` as the PNG ``path``, whole or not at all (al5d_fw.output_file)."""
+    try:
+        with OutputFile(path) as output:
+            fig.savefig(output.open("wb"), format="png", metadata={"Software": None})
+    finally:
+        plt.close(fig)
     return path

@@ -10,8 +10,6 @@ extra) is imported only by :func:`plot_trace`, with the Agg canvas (no display n
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +20,7 @@ from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.common import CENTI
 from al5d_fw.firmware.pwm import CALIBRATION, COUNTS_PER_US
 from al5d_fw.mcu.clocking import CCLK_HZ
+from al5d_fw.output_file import OutputFile
 from al5d_fw.trace.events import TraceEvent
 from al5d_fw.trace.format import TraceReader
 from al5d_fw.trace.vcd import check_output
@@ -217,15 +216,8 @@ def plot_trace(trace: Path | str, out: Path | str) -> PlotSummary:
         raise PlotError(f"{trace}: no servo match values to plot (no pwm events for MR1..MR6)")
     figure = _figure(series, points, title)
     canvas = FigureCanvasAgg(figure)
-    fd, temp_name = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
-    temp = Path(temp_name)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            figure.savefig(stream, format="png", metadata={"Software": "al5d-fw plot"})
-        os.chmod(temp, 0o644)
-        os.replace(temp, out)
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
+    with OutputFile(out) as output:
+        stream = output.open("wb")
+        figure.savefig(stream, format="png", metadata={"Software": "al5d-fw plot"})
     width, height = canvas.get_width_height()
     return PlotSummary(len(series.cycles), len(points), (width, height))

@@ -68,6 +68,7 @@ from al5d_fw.fixmath import (
 from al5d_fw.fixmath.c_float import f32
 from al5d_fw.fixmath.sine import QUARTER_TURN, TURN_MASK
 from al5d_fw.fixmath.table_file import Table, TableKind, load_table
+from al5d_fw.input_file import read_capped
 
 AngleRounding = Literal["round", "truncate"]
 ProductRounding = Literal["round", "floor"]
@@ -110,6 +111,8 @@ _FIELDS = {
     "cflags": "cflags",
 }
 """Spec key -> KinematicsConfig field."""
+MAX_C_SOURCE_BYTES = 16 << 20
+"""The largest C file a configuration names (bytes); larger is refused before compiling."""
 DEFAULT_C_TIMEOUT_S = 10.0
 """Seconds one call into the user's C may take before it counts as an endless loop."""
 C_SEPARATOR = "+"
@@ -140,9 +143,11 @@ def c_source(path: Path | str, base_dir: Path | None = None) -> CSource:
     if base_dir is not None and not full.is_absolute():
         full = base_dir / full
     try:
-        data = full.read_bytes()
+        data = read_capped(full, MAX_C_SOURCE_BYTES)
     except OSError as error:
         raise ConfigError(f"{full}: cannot read the C file: {error.strerror or error}") from None
+    if data is None:
+        raise ConfigError(f"{full}: larger than {MAX_C_SOURCE_BYTES} bytes, not a C file")
     return CSource(full.resolve(), hashlib.sha256(data).hexdigest())
 
 

@@ -26,6 +26,7 @@ from typing import Literal
 from al5d_fw.errors import Al5dError
 from al5d_fw.fixmath.atan2 import ATAN_TABLE_LENGTH
 from al5d_fw.fixmath.sine import SINE_TABLE_LENGTHS
+from al5d_fw.input_file import read_capped
 
 TableKind = Literal["cmsis-cubic", "cmsis-linear", "atan"]
 TABLE_LENGTHS: dict[str, int] = {**SINE_TABLE_LENGTHS, "atan": ATAN_TABLE_LENGTH}
@@ -37,6 +38,8 @@ TABLE_RANGES: dict[str, tuple[int, int]] = {
 }
 """Inclusive value range of each table's C element type (int16_t, uint16_t)."""
 
+MAX_TABLE_BYTES = 1 << 20
+"""The largest table file read (bytes): a 4096-entry table in hex is some 40 KB."""
 _TOKEN = re.compile(r"[-+]?(?:0[xX][0-9a-fA-F]+|[0-9]+)")
 _COMMENT = re.compile(r"(#|//).*$")
 _IGNORED = str.maketrans({"{": " ", "}": " ", ";": " ", ",": " "})
@@ -95,9 +98,14 @@ def _inside_braces(text: str) -> str:
 def load_table(path: Path | str, kind: TableKind) -> Table:
     """Read a table file (see the module docstring); TableFileError with a clear message."""
     try:
-        data = Path(path).read_bytes()
+        data = read_capped(path, MAX_TABLE_BYTES)
+        if data is None:
+            raise TableFileError(f"{path}: larger than {MAX_TABLE_BYTES} bytes, not a table file")
         text = data.decode("utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise TableFileError(f"{path}: cannot read the table file: {error}") from error
+    except OSError as error:
+        reason = error.strerror or error
+        raise TableFileError(f"{path}: cannot read the table file: {reason}") from None
+    except UnicodeDecodeError as error:
+        raise TableFileError(f"{path}: cannot read the table file: {error}") from None
     table = parse_table(text, kind, str(path))
     return Table(table.kind, table.values, table.source, hashlib.sha256(data).hexdigest())

@@ -39,6 +39,7 @@ from typing import Protocol, cast
 import serial
 
 from al5d_fw.errors import Al5dError
+from al5d_fw.history import History
 from al5d_fw.mcu.uart import BAUD_RATE
 from al5d_fw.port_url import BUSY_PREFIX, check_url
 from al5d_fw.protocol import (
@@ -71,6 +72,8 @@ DEFAULT_SETTLE = 0.1
 """Seconds to listen for a LOGGER after ALPHA or GRIP (they have no positive reply)."""
 POLL_INTERVAL = 0.01
 """Seconds one read of the port blocks at most while waiting."""
+KEEP_MESSAGES = 1_000
+"""LOGGERs, unsolicited messages and rejected packets a Client keeps by default (each)."""
 
 Awaited = tuple[MessageId, ...]
 _START_REPLIES: Awaited = (MessageId.XYZABG, MessageId.ANGLES)
@@ -174,7 +177,10 @@ class Client:
 
     ``timeout``: seconds to wait for a reply; ``settle``: seconds to listen after ALPHA and
     GRIP; ``max_resends``: SENDAGAIN rounds in a row, each way; ``on_log``: called with
-    every LOGGER as it arrives. Raises :class:`ClientPortError` if the port cannot be opened.
+    every LOGGER as it arrives; ``keep``: how many of the latest LOGGERs, unsolicited
+    messages and rejected packets :attr:`log`, :attr:`unsolicited` and :attr:`rejections`
+    keep (bounded histories, :mod:`al5d_fw.history`; None keeps all). Raises
+    :class:`ClientPortError` if the port cannot be opened.
     """
 
     def __init__(
@@ -185,6 +191,7 @@ class Client:
         settle: float = DEFAULT_SETTLE,
         max_resends: int = 3,
         on_log: Callable[[Logger], None] | None = None,
+        keep: int | None = KEEP_MESSAGES,
     ) -> None:
         self.url = url
         self.timeout = timeout
@@ -192,9 +199,9 @@ class Client:
         self.settle = settle
         self.max_resends = max_resends
         self.on_log = on_log
-        self.log: list[Logger] = []
-        self.unsolicited: list[Message] = []
-        self.rejections: list[Rejection] = []
+        self.log = History[Logger](keep, "LOGGER")
+        self.unsolicited = History[Message](keep, "unsolicited message")
+        self.rejections = History[Rejection](keep, "rejected packet")
         self.last_pose: Pose | None = None
         self.last_angles: Angles | None = None
         self.bytes_sent = 0

@@ -28,6 +28,7 @@ from al5d_fw.firmware.pwm import joint_matches
 from al5d_fw.firmware.robot_control import CommandPose, LargestDistance, MoveTicks
 from al5d_fw.host.client import BAUDRATE, Client, ClientError, parse_task_list
 from al5d_fw.host.program_file import format_line, load_program
+from al5d_fw.interrupt import exit_status
 from al5d_fw.mcu.uart import FRAME_BITS
 from al5d_fw.protocol import DEFAULT_PROFILE, Logger, Program, ProgramCommand, WireProfile, frame
 
@@ -281,7 +282,8 @@ def run_play(
     board ended the run much later than planned.
 
     Ctrl-C stops cleanly: STARTPOS (the GUI's stop: the run ends, the arm goes home), the
-    port is closed, exit status 130. Returns 0, or 1 if the board sent any LOGGER.
+    port is closed, exit status 130 (143 after SIGTERM, 129 after SIGHUP). Returns 0, or 1
+    if the board sent any LOGGER.
     Raises ClientError (port, timeout) and ProgramFileError / OSError (the file).
     """
     out = sys.stdout if out is None else out
@@ -293,9 +295,9 @@ def run_play(
         bar = tqdm(total=count, unit="cmd", file=sys.stderr, dynamic_ncols=True)
         try:
             report = _play_with_bar(client, program, bar, cyclic, passes, speed, out)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as interrupt:  # Ctrl-C, SIGTERM, SIGHUP
             bar.close()
-            return _stop(client, out)
+            return _stop(client, out, exit_status(interrupt))
         bar.close()
     warning = report.late_warning()
     if warning is not None:
@@ -332,12 +334,13 @@ def _play_with_bar(
     return report
 
 
-def _stop(client: Client, out: TextIO) -> int:
-    """After Ctrl-C: STARTPOS so the board ends the run; exit status 130."""
+def _stop(client: Client, out: TextIO, status: int) -> int:
+    """After Ctrl-C (SIGTERM, SIGHUP): STARTPOS so the board ends the run; returns
+    ``status``."""
     try:
         client.start_position()
     except ClientError as error:
         print(f"stopped; STARTPOS not confirmed: {error}", file=out)
     else:
         print("stopped: STARTPOS sent, the arm goes to the start position", file=out)
-    return 130
+    return status

@@ -19,6 +19,7 @@ import re
 from pathlib import Path
 
 from al5d_fw.errors import Al5dError
+from al5d_fw.input_file import open_regular
 from al5d_fw.protocol import DEFAULT_PROFILE, Program, ProgramCommand, WireProfile, encode_packet
 from al5d_fw.protocol.messages import Field
 
@@ -126,9 +127,10 @@ def _decode(data: bytes, source: str) -> str:
 
 
 def load_program(path: Path | str, profile: WireProfile = DEFAULT_PROFILE) -> Program:
-    """Read and parse a program file; ProgramFileError for its content, OSError for I/O."""
+    """Read and parse a program file; ProgramFileError for its content, OSError for I/O
+    (also for a file that is not a regular file: a FIFO, /dev/zero)."""
     source = str(path)
-    with open(path, "rb") as file:
+    with open_regular(path) as file:
         data = file.read(MAX_FILE_BYTES + 1)
     if len(data) > MAX_FILE_BYTES:
         raise ProgramFileError(source, 1, f"larger than {MAX_FILE_BYTES} bytes, not a program")

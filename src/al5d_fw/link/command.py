@@ -1,19 +1,18 @@
 """The ``al5d-fw serve`` command body: start, print the endpoints, run until Ctrl-C, summary.
 
 Shutdown needs no POSIX signal: Ctrl-C is a KeyboardInterrupt in the main thread on every
-platform; where SIGTERM can be caught it is turned into the same clean shutdown.
+platform; SIGTERM and SIGHUP, where the platform has them, are turned into the same clean
+shutdown (:mod:`al5d_fw.interrupt`). One that comes during the start is held back until the
+start is complete, then stops the session at once: the outputs are written whole.
 """
 
 from __future__ import annotations
 
-import contextlib
-import signal
 import sys
-import threading
-from collections.abc import Iterator
-from types import FrameType
+from collections.abc import Callable
 from typing import TextIO
 
+from al5d_fw.interrupt import Terminated, deferred, stop_signals
 from al5d_fw.link.pacing import check_speed
 from al5d_fw.link.server import ServeError, ServeOptions, Server
 
@@ -43,27 +42,9 @@ def parse_speed(text: str) -> float:
     return check_speed(value)
 
 
-def _interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
-@contextlib.contextmanager
-def _sigterm_interrupts() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt meanwhile (main thread, where it exists)."""
-    sigterm = getattr(signal, "SIGTERM", None)
-    if sigterm is None or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(sigterm, _interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(sigterm, previous)
-
-
 def run_serve(options: ServeOptions, out: TextIO | None = None, err: TextIO | None = None) -> int:
-    """Serve until Ctrl-C (or SIGTERM); 0 after a clean shutdown, 2 on an error, 4 when the
-    user's C failed (crashed, endless loop). The device
+    """Serve until Ctrl-C (or SIGTERM, SIGHUP); 0 after a clean shutdown, 2 on an error, 4
+    when the user's C failed (crashed, endless loop). The device
     lines and the summary go to ``out``, notes and warnings to ``err`` (default: stdout,
     stderr)."""
     out = sys.stdout if out is None else out
@@ -72,25 +53,35 @@ def run_serve(options: ServeOptions, out: TextIO | None = None, err: TextIO | No
         print(f"al5d-fw serve: {text}", file=sys.stderr if err is None else err, flush=True)
 
     server = Server(options, log=log)
+    with stop_signals():
+        return _serve(server, out, log)
+
+
+def _serve(server: Server, out: TextIO, log: Callable[[str], None]) -> int:
     try:
-        server.start()
+        with deferred():  # a SIGTERM or SIGHUP is raised once the start is complete
+            server.start()
     except ServeError as error:
         log(str(error))
         return error.exit_code
+    except Terminated:  # it came during the start: the session stops at once
+        serving = False
+    else:
+        serving = True
     status = 0
-    with _sigterm_interrupts():
-        try:
-            print("\n".join(server.endpoints()), file=out, flush=True)
+    try:
+        print("\n".join(server.endpoints()), file=out, flush=True)
+        if serving:
             log("serving; Ctrl-C stops")
             while not server.wait(POLL_S):
                 pass
-        except KeyboardInterrupt:
-            pass
-        finally:
-            try:
-                server.stop()
-            except ServeError as error:
-                log(str(error))
-                status = error.exit_code
+    except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP
+        pass
+    finally:
+        try:
+            server.stop()
+        except ServeError as error:
+            log(str(error))
+            status = error.exit_code
     print(server.summary(), file=out, flush=True)
     return status

@@ -185,6 +185,11 @@ class Endpoint(ABC):
     def option(self) -> str:
         """The command-line option that made this endpoint, for messages."""
 
+    def exposure(self) -> str | None:
+        """A warning when hosts beyond this machine can reach the endpoint, with no
+        authentication (None: only this machine can)."""
+        return None
+
     def dropped(self) -> int:
         """Board bytes discarded so far."""
         return self.discarded

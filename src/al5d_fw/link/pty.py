@@ -8,9 +8,9 @@ replaced), removed on close if it still points to this pty.
 
 Board bytes are written to the master without blocking. A pty cannot tell whether anybody
 has the slave open, so what the board sends while no client reads stays in the kernel's tty
-buffer (about 16 KB on Linux, some 3 s at line rate) and reaches the next reader unless it
-flushes its input on opening, as pyserial does; once that buffer is full, further bytes are
-discarded and counted.
+buffer (about 20 KB on Linux, some 3.5 s at line rate; docs/serve.md gives the measurement)
+and reaches the next reader unless it flushes its input on opening, as pyserial does; once
+that buffer is full, further bytes are discarded and counted.
 
 The termios settings a client applies to the slave are polled every :data:`POLL_S`: speed,
 CSIZE, PARENB/PARODD (CMSPAR where it exists) and CSTOPB.

@@ -29,7 +29,6 @@ directory, or a file in a missing directory, is refused at the start.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import os
 import re
@@ -62,6 +61,7 @@ from al5d_fw.link.rfc2217 import Rfc2217Endpoint
 from al5d_fw.link.tcp import TcpEndpoint
 from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.mcu.uart import ByteReceived, ByteSent
+from al5d_fw.output_file import write_output
 from al5d_fw.protocol import DEFAULT_PROFILE
 from al5d_fw.scenario import parse_scenario
 from al5d_fw.scenario.record import record_raw_scenario
@@ -158,7 +158,9 @@ def session_header(name: str, config: FirmwareConfig, verbose: bool) -> TraceHea
 class Server:
     """The board behind the endpoints of ``options``; a context manager (start/stop).
 
-    ``log`` receives notes and warnings as text lines (default: stderr)."""
+    ``log`` receives notes and warnings as text lines (default: stderr). An endpoint that
+    other machines can reach (:meth:`~al5d_fw.link.endpoint.Endpoint.exposure`) gets a
+    warning at the start, which the summary repeats."""
 
     def __init__(self, options: ServeOptions, log: Log | None = None) -> None:
         self.options = options
@@ -230,6 +232,9 @@ class Server:
             self._close_endpoints()
             raise
         self._addresses()
+        for endpoint in self._endpoints:
+            if (exposure := endpoint.exposure()) is not None:
+                self._warn(exposure)
         settings = dataclasses.replace(self.options.config, math=DEFAULT_CONFIG.math)
         if self.options.record is not None and settings != DEFAULT_CONFIG:
             self._warn("the recording replays with the default firmware settings")
@@ -376,14 +381,7 @@ class Server:
         end = board.now + (1 if isinstance(self._error, UserCodeError) else 0)
         math = self.options.config.math
         text = record_raw_scenario(self.name, self._chunks, end, description, math)
-        temporary = record.with_name(f".{record.name}.{os.getpid()}.tmp")
-        try:
-            temporary.write_text(text, encoding="utf-8")
-            os.replace(temporary, record)
-        except OSError:
-            with contextlib.suppress(OSError):
-                temporary.unlink(missing_ok=True)
-            raise
+        write_output(record, text)  # whole or not at all, no temporary file left
 
     # ------------------------------------------------------------ the board thread
 

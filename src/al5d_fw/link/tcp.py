@@ -8,11 +8,18 @@ be in the middle of being noticed, so a newcomer waits up to :data:`HANDOVER_S` 
 session to end before it is refused. Board bytes while no client is connected are discarded
 and counted, as on a cable with nothing at the other end. A session ends (and frees the
 slot) whatever happens in its reader, an internal error included.
+
+Neither raw TCP nor RFC 2217 has any authentication: an endpoint bound to an address other
+than a loopback one (127.0.0.0/8, ::1), all interfaces (0.0.0.0, ::) included, lets anyone
+who can reach the machine drive the board, and :meth:`TcpEndpoint.exposure` says so (serve
+warns at the start and in its summary). The address judged is the one the socket is bound
+to, so a host name counts for what it resolved to.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import select
 import socket
 import threading
@@ -37,6 +44,19 @@ def format_address(address: tuple[str, int]) -> str:
     """``host:port`` (IPv6 hosts in brackets)."""
     host, port = address
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def is_loopback(host: str) -> bool:
+    """``host`` (a bound socket's address) is a loopback address: 127.0.0.0/8 or ::1 (an
+    IPv4-mapped IPv6 address counts as its IPv4 address); anything else, or no address, is
+    reachable from elsewhere."""
+    try:
+        address = ipaddress.ip_address(host)
+    except ValueError:
+        return False
+    if isinstance(address, ipaddress.IPv6Address) and address.ipv4_mapped is not None:
+        return address.ipv4_mapped.is_loopback
+    return address.is_loopback
 
 
 class Session:
@@ -132,6 +152,8 @@ class TcpEndpoint(Endpoint):
     """A TCP server on ``address`` (port 0: any free port) for one client at a time."""
 
     kind = "tcp"
+    protocol = "raw TCP"
+    """The protocol's name in messages."""
     session_class: type[Session] = Session
 
     def __init__(self, inbox: Inbox, address: tuple[str, int]) -> None:
@@ -160,6 +182,24 @@ class TcpEndpoint(Endpoint):
         """``tcp 127.0.0.1:5000``."""
         assert self.address is not None
         return f"{self.kind} {format_address(self.address)}"
+
+    def exposure(self) -> str | None:
+        """A warning when the bound address is not a loopback one (None when it is)."""
+        assert self.address is not None
+        host = self.address[0]
+        if is_loopback(host):
+            return None
+        try:
+            everywhere = ipaddress.ip_address(host).is_unspecified
+        except ValueError:
+            everywhere = False
+        where = "all network interfaces" if everywhere else f"the network address {host}"
+        return (
+            f"{self.describe()} listens on {where}: anyone who can reach this machine can "
+            f"connect and drive the emulated board (send it commands, read its replies); "
+            f"{self.protocol} has no authentication (bind to 127.0.0.1 or [::1] to keep it "
+            "on this machine)"
+        )
 
     def option(self) -> str:
         """``--tcp HOST:PORT``."""

@@ -31,6 +31,7 @@ from al5d_fw.oracle.scenario import (
     scenario_config,
 )
 from al5d_fw.oracle.state import RunState
+from al5d_fw.output_file import write_output
 from al5d_fw.rtos.calls import TaskBody
 from al5d_fw.rtos.kernel import RANK_IRQ, RANK_LATER, Kernel
 from al5d_fw.rtos.queue import Queue
@@ -351,7 +352,7 @@ def replay_file(
     observed = replay(scenario, fast_forward, strict)
     if out is not None:
         document = {"scenario": scenario.data, "observed": observed}
-        out.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
+        write_output(out, json.dumps(document, indent=1) + "\n")
     elif not compare:
         for event in observed:
             print(json.dumps(event), file=stream)

@@ -13,10 +13,14 @@ from pathlib import Path
 from typing import Any
 
 from al5d_fw.errors import Al5dError
+from al5d_fw.input_file import read_capped
 from al5d_fw.rtos.config import PORT_MAX_DELAY, FreeRTOSConfig
 
 Event = dict[str, Any]
 """One observed event: ``ev``, ``tick``, ``task`` and the kind's fields."""
+
+MAX_RECORDING_BYTES = 16 << 20
+"""The largest recording or scenario read (bytes); the shipped recordings are under 10 KB."""
 
 CONFIG_KEYS = {
     "heap": "heap",
@@ -103,7 +107,10 @@ class Spec:
 def load_scenario_file(path: Path) -> tuple[Spec, list[Event] | None]:
     """Read a recording or a bare scenario: (scenario, recorded events or None)."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        raw = read_capped(path, MAX_RECORDING_BYTES)
+        if raw is None:
+            raise ScenarioError(f"{path}: larger than {MAX_RECORDING_BYTES} bytes, not a recording")
+        data = json.loads(raw.decode("utf-8"))
     except OSError as error:
         raise ScenarioError(f"{path}: {error.strerror}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as error:

@@ -8,14 +8,13 @@ suite's ``--force-regen`` option, and the change is reviewed in git.
 from __future__ import annotations
 
 import errno
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 from al5d_fw.firmware.fixed_point import KinematicsConfig
+from al5d_fw.output_file import OutputFile
 from al5d_fw.scenario.format import Scenario, ScenarioError, load_scenario
 from al5d_fw.scenario.runner import run_scenario
 from al5d_fw.trace import TraceFormatError, TraceReader
@@ -109,8 +108,10 @@ def bless(
 ) -> BlessResult:
     """Run the scenario and write its golden trace beside it if it is new or differs.
 
-    The fresh trace is written in a temporary folder next to the golden and moved over it
-    with ``os.replace``: the golden is either the old file or the complete new one.
+    The fresh trace is written to a temporary file next to the golden and renamed over it
+    (:class:`~al5d_fw.output_file.OutputFile`): the golden is either the old file or the
+    complete new one, also after Ctrl-C, SIGTERM or SIGHUP, and no temporary file is left.
+    An OSError writing it names the golden.
     ``configure`` gives the fixed-point configuration asked for from the scenario's own
     (``--config``, ``--c``); it must be that same one (:func:`check_configuration`).
     ScenarioError (file:line) if the scenario cannot be loaded or run or the configuration
@@ -122,13 +123,12 @@ def bless(
     scenario = load_scenario(path)
     if configure is not None:
         check_configuration(scenario, configure(scenario.config.math))
-    with tempfile.TemporaryDirectory(dir=target.parent, prefix=".bless-") as folder:
-        fresh = Path(folder) / target.name
-        run_scenario(scenario, fresh)
+    with OutputFile(target) as fresh:
+        run_scenario(scenario, fresh.temp)
         if target.exists():
-            result = _compare(target, fresh, path)
+            result = _compare(target, fresh.temp, path)
         else:
             result = BlessResult(path, target, "new")
-        if result.status != "unchanged":
-            os.replace(fresh, target)
+        if result.status == "unchanged":
+            fresh.discard()
     return result

@@ -9,6 +9,12 @@ tables, then
 Times in the file are integer milliseconds (``at_ms``, ``after_ms``, ``wait_ms``, ...) or CPU
 cycles (``at_cycle``, ``end_cycle``); in the parsed :class:`Scenario` every time is in CPU
 cycles (100 000 per ms).
+
+Limits (docs/scenarios.md, "Limits"): a file of at most 1 MiB, a regular file; arrays and
+inline tables nested at most 32 deep and integers within int64 (both checked on the text,
+before tomllib: :mod:`al5d_fw.scenario.limits`); every time, and the longest the run can
+last, within :data:`DEFAULT_MAX_VIRTUAL_TIME_H` hours of virtual time unless
+``[scenario] max_virtual_time_h`` says otherwise.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from al5d_fw.firmware.fixed_point import (
 from al5d_fw.fixmath import ATAN_PROFILES, SINE_PROFILES
 from al5d_fw.health.limits import HealthSpecError, parse_fail_on
 from al5d_fw.host import ProgramFileError, load_program
+from al5d_fw.input_file import read_capped
 from al5d_fw.protocol import (
     CRC16_ARC,
     CRC16_CCITT_FALSE,
@@ -55,6 +62,7 @@ from al5d_fw.protocol import (
 )
 from al5d_fw.protocol.packet import encode_data
 from al5d_fw.protocol.profile import ByteOrder
+from al5d_fw.scenario.limits import MAX_FILE_BYTES, check_text
 from al5d_fw.scenario.source_map import SourceMap
 
 ACTION = "action"
@@ -65,11 +73,17 @@ DEFAULT_TIMEOUT_MS = 10_000
 """``until`` gives up (an error) after this long unless ``timeout_ms`` says otherwise."""
 RAW_TEXT_BYTES = 16
 """Raw sends up to this many bytes show their hex in the ``host`` annotation."""
+DEFAULT_MAX_VIRTUAL_TIME_H = 24
+"""Hours of virtual time a scenario may last unless ``max_virtual_time_h`` says otherwise:
+every time in it, and the latest its run can end (every ``until`` timing out)."""
+MAX_VIRTUAL_TIME_H = 8760
+"""The largest ``max_virtual_time_h`` (a year)."""
+CYCLES_PER_HOUR = 3_600_000 * CYCLES_PER_MS
 
 TIME_KEYS = ("at_ms", "after_ms", "at_cycle")
 END_KEYS = ("end_ms", "end_after_ms", "end_cycle")
 STEP_KEYS = ("send", "send_raw", "send_program", "wait_ms", "until", "reset_pin")
-SCENARIO_KEYS = ("name", "description", "verbose", *END_KEYS)
+SCENARIO_KEYS = ("name", "description", "verbose", *END_KEYS, "max_virtual_time_h")
 CONFIG_KEYS = (
     "start_speed",
     "speed_timer_period",
@@ -221,6 +235,13 @@ class _Context:
         self.source = source
         self.map = SourceMap(text)
         self.base_dir = base_dir
+        self.max_hours = DEFAULT_MAX_VIRTUAL_TIME_H
+        """The hours of virtual time the scenario may last ([scenario] sets it)."""
+
+    @property
+    def max_cycles(self) -> int:
+        """The longest the scenario may last, CPU cycles."""
+        return self.max_hours * CYCLES_PER_HOUR
 
     def error(self, line: int, reason: str) -> ScenarioError:
         return ScenarioError(self.source, line, reason)
@@ -248,6 +269,29 @@ class _Context:
         if minimum is not None and value < minimum:
             raise self.error(line_of(key), f"{key} = {value} is below {minimum}")
         return value
+
+    def time(self, table: Table, key: str, line_of: LineOf, minimum: int = 0) -> int | None:
+        """``table[key]``, an integer >= ``minimum`` in ms (cycles for ``*_cycle`` keys), in
+        CPU cycles; refused beyond :attr:`max_cycles`. None when absent."""
+        value = self.integer(table, key, line_of, minimum)
+        if value is None:
+            return None
+        in_cycles = key.endswith("_cycle")
+        cycles = value if in_cycles else value * CYCLES_PER_MS
+        if cycles > self.max_cycles:
+            reason = f"{key} = {value} is beyond {self.max_time(in_cycles)}"
+            raise self.error(line_of(key), reason)
+        return cycles
+
+    def max_time(self, in_cycles: bool = False) -> str:
+        """The maximum virtual time in words (in ms, or cycles), for a message."""
+        limit = (
+            f"{self.max_cycles} cycles" if in_cycles else f"{self.max_cycles // CYCLES_PER_MS} ms"
+        )
+        return (
+            f"the maximum virtual time, {self.max_hours} h = {limit} "
+            "(max_virtual_time_h in [scenario] raises it)"
+        )
 
     def string(self, table: Table, key: str, line_of: LineOf) -> str | None:
         if key not in table:
@@ -483,21 +527,32 @@ def _scenario_table(ctx: _Context, document: Table) -> _Head:
     if NAME_PATTERN.fullmatch(name) is None:
         reason = f"name {name!r}: letters, digits, '_', '.', '-' (first a letter or digit), 1..64"
         raise ctx.error(line_of("name"), reason)
+    _max_virtual_time(ctx, table, line_of)
     end_key = _one_of(ctx, table, END_KEYS, line_of)
     if end_key is None:
         raise ctx.error(header, f"[scenario] needs an end time: one of {', '.join(END_KEYS)}")
-    end_value = ctx.integer(table, end_key, line_of)
-    assert end_value is not None
-    scale = 1 if end_key == "end_cycle" else CYCLES_PER_MS
+    end = ctx.time(table, end_key, line_of)
+    assert end is not None
     absolute = end_key != "end_after_ms"
     return _Head(
         name=name,
         description=ctx.string(table, "description", line_of) or "",
         verbose=bool(ctx.boolean(table, "verbose", line_of)),
-        end_at=end_value * scale if absolute else None,
-        end_after=0 if absolute else end_value * scale,
+        end_at=end if absolute else None,
+        end_after=0 if absolute else end,
         end_line=line_of(end_key),
     )
+
+
+def _max_virtual_time(ctx: _Context, table: Table, line_of: LineOf) -> None:
+    """``max_virtual_time_h`` (hours, 1..MAX_VIRTUAL_TIME_H) into ``ctx.max_hours``."""
+    hours = ctx.integer(table, "max_virtual_time_h", line_of, minimum=1)
+    if hours is None:
+        return
+    if hours > MAX_VIRTUAL_TIME_H:
+        reason = f"max_virtual_time_h = {hours} is above {MAX_VIRTUAL_TIME_H} (a year)"
+        raise ctx.error(line_of("max_virtual_time_h"), reason)
+    ctx.max_hours = hours
 
 
 def _health(ctx: _Context, document: Table) -> dict[str, int]:
@@ -615,8 +670,8 @@ def _send_program(
         program = load_program(path, profile)
     except ProgramFileError as error:
         raise ctx.error(line_of("send_program"), f"program file {error}") from None
-    except OSError as error:
-        reason = f"program file {name}: {error.strerror or error}"
+    except (OSError, ValueError) as error:  # ValueError: a NUL in the name
+        reason = f"program file {name}: {getattr(error, 'strerror', None) or error}"
         raise ctx.error(line_of("send_program"), reason) from None
     return Send(frame(program, profile)), f"send program {name} ({len(program.commands)} commands)"
 
@@ -642,9 +697,11 @@ def _until(ctx: _Context, table: Table, line_of: LineOf) -> tuple[Step, str]:
         condition = parse_condition(text)
     except ValueError as error:
         raise ctx.error(line_of("until"), str(error)) from None
-    timeout = ctx.integer(table, "timeout_ms", line_of, minimum=1) or DEFAULT_TIMEOUT_MS
-    step = Until(condition, timeout * CYCLES_PER_MS)
-    return step, f"until {condition.text} (timeout {timeout} ms)"
+    timeout = (
+        ctx.time(table, "timeout_ms", line_of, minimum=1) or DEFAULT_TIMEOUT_MS * CYCLES_PER_MS
+    )
+    step = Until(condition, timeout)
+    return step, f"until {condition.text} (timeout {timeout // CYCLES_PER_MS} ms)"
 
 
 def _step(ctx: _Context, table: Table, line_of: LineOf, profile: WireProfile) -> tuple[Step, str]:
@@ -662,9 +719,9 @@ def _step(ctx: _Context, table: Table, line_of: LineOf, profile: WireProfile) ->
     if kind == "until":
         return _until(ctx, table, line_of)
     if kind == "wait_ms":
-        cycles = ctx.integer(table, "wait_ms", line_of, minimum=1)
+        cycles = ctx.time(table, "wait_ms", line_of, minimum=1)
         assert cycles is not None
-        return Wait(cycles * CYCLES_PER_MS), f"wait {cycles} ms"
+        return Wait(cycles), f"wait {cycles // CYCLES_PER_MS} ms"
     if ctx.boolean(table, "reset_pin", line_of) is not True:
         raise ctx.error(line_of("reset_pin"), "reset_pin must be true (or leave it out)")
     return ResetPin(), "reset pin"
@@ -675,13 +732,9 @@ def _timing(ctx: _Context, table: Table, line_of: LineOf) -> tuple[int | None, i
     key = _one_of(ctx, table, TIME_KEYS, line_of)
     if key is None:
         return None, 0
-    value = ctx.integer(table, key, line_of)
-    assert value is not None
-    if key == "at_cycle":
-        return value, 0
-    if key == "at_ms":
-        return value * CYCLES_PER_MS, 0
-    return None, value * CYCLES_PER_MS
+    cycles = ctx.time(table, key, line_of)
+    assert cycles is not None
+    return (None, cycles) if key == "after_ms" else (cycles, 0)
 
 
 def _action(ctx: _Context, index: int, table: object, profile: WireProfile) -> Action:
@@ -700,6 +753,29 @@ def _action(ctx: _Context, index: int, table: object, profile: WireProfile) -> A
 def minimum_duration(step: Step) -> int:
     """Cycles the step takes at least (a wait its length; others 0)."""
     return step.cycles if isinstance(step, Wait) else 0
+
+
+def maximum_duration(step: Step) -> int:
+    """Cycles the step takes at most (a wait its length, an until its timeout; others 0)."""
+    if isinstance(step, Until):
+        return step.timeout
+    return minimum_duration(step)
+
+
+def _check_duration(ctx: _Context, actions: list[Action], head: _Head) -> None:
+    """The latest the run can end (every ``until`` timing out) must be within the maximum
+    virtual time: refused at the first action that could end beyond it, else at the end."""
+    latest = 0
+    for action in actions:
+        start = latest + action.after if action.at is None else max(action.at, latest)
+        latest = start + maximum_duration(action.step)
+        if latest > ctx.max_cycles:
+            reason = f"this action could end at {describe_cycle(latest)}, beyond {ctx.max_time()}"
+            raise ctx.error(action.line, reason)
+    end = latest + head.end_after if head.end_at is None else max(head.end_at, latest)
+    if end > ctx.max_cycles:
+        reason = f"the run could end at {describe_cycle(end)}, beyond {ctx.max_time()}"
+        raise ctx.error(head.end_line, reason)
 
 
 def _check_times(ctx: _Context, actions: list[Action], head: _Head) -> None:
@@ -731,12 +807,11 @@ def _actions(ctx: _Context, document: Table, profile: WireProfile) -> list[Actio
 def parse_scenario(text: str, source: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
     """The scenario in ``text``; program files are found relative to ``base_dir`` (default:
     the current directory). ScenarioError naming ``source`` and the line on any problem."""
+    problem = check_text(text)
+    if problem is not None:
+        raise ScenarioError(source, problem.line, problem.reason)
     ctx = _Context(source, text, Path() if base_dir is None else base_dir)
-    try:
-        document = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        line = _decode_error_line(str(error))
-        raise ctx.error(line, f"TOML syntax: {error}") from None
+    document = _toml(ctx, text)
     ctx.check_keys(document, TOP_KEYS, "the file", lambda key: ctx.map.key_line("", key))
     profile = _wire_profile(ctx, document)
     config = _firmware_config(ctx, document, profile)
@@ -744,6 +819,7 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir: Path | None 
     fail_on = _health(ctx, document)
     actions = _actions(ctx, document, profile)
     _check_times(ctx, actions, head)
+    _check_duration(ctx, actions, head)
     return Scenario(
         name=head.name,
         description=head.description,
@@ -760,6 +836,20 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir: Path | None 
     )
 
 
+def _toml(ctx: _Context, text: str) -> Table:
+    """The TOML document of ``text``; ScenarioError for a syntax error (and, should the
+    checks of :mod:`~al5d_fw.scenario.limits` miss one, for tomllib's own limits)."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        line = _decode_error_line(str(error))
+        raise ctx.error(line, f"TOML syntax: {error}") from None
+    except RecursionError:
+        raise ctx.error(1, "TOML nested too deep for the parser") from None
+    except ValueError as error:  # an integer of more digits than int() converts
+        raise ctx.error(1, f"TOML value: {error}") from None
+
+
 _AT_LINE = re.compile(r"\(at line (\d+)")
 
 
@@ -769,12 +859,18 @@ def _decode_error_line(message: str) -> int:
 
 
 def load_scenario(path: Path | str) -> Scenario:
-    """Read and parse a scenario file (UTF-8); ScenarioError for a missing or bad file."""
+    """Read and parse a scenario file (UTF-8, a regular file of at most
+    :data:`~al5d_fw.scenario.limits.MAX_FILE_BYTES`); ScenarioError for a missing or bad
+    file."""
     source = str(path)
     try:
-        data = Path(path).read_bytes()
-    except OSError as error:
-        raise ScenarioError(source, 1, f"cannot read: {error.strerror or error}") from None
+        data = read_capped(path, MAX_FILE_BYTES)
+    except (OSError, ValueError) as error:  # ValueError: a NUL in the name
+        reason = getattr(error, "strerror", None) or error
+        raise ScenarioError(source, 1, f"cannot read: {reason}") from None
+    if data is None:
+        reason = f"larger than {MAX_FILE_BYTES} bytes ({MAX_FILE_BYTES >> 20} MiB), not a scenario"
+        raise ScenarioError(source, 1, reason)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as error:

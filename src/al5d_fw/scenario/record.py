@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, KinematicsConfig
-from al5d_fw.scenario.format import NAME_PATTERN
+from al5d_fw.scenario.format import CYCLES_PER_HOUR, DEFAULT_MAX_VIRTUAL_TIME_H, NAME_PATTERN
 
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f"}
 _ESCAPES["\r"] = "\\r"
@@ -52,8 +52,9 @@ def record_raw_scenario(
     """TOML text of a scenario that sends each ``(cycle, bytes)`` chunk (cycles since
     power-on, non-decreasing) with ``send_raw`` at ``at_cycle`` and ends at ``end_cycle``;
     a fixed-point configuration other than the firmware's is its ``[board] config`` (files
-    by their absolute paths). ValueError for a bad name, an empty chunk or cycles that go
-    back."""
+    by their absolute paths); a session longer than the default maximum virtual time gets
+    a ``max_virtual_time_h`` to cover it. ValueError for a bad name, an empty chunk or
+    cycles that go back."""
     _check(name, chunks, end_cycle)
     lines = [
         "# Host bytes recorded at the CPU cycles they were sent (al5d-fw); replay: al5d-fw run",
@@ -62,6 +63,9 @@ def record_raw_scenario(
         f"description = {toml_string(description)}",
         f"end_cycle = {end_cycle}",
     ]
+    hours = -(-end_cycle // CYCLES_PER_HOUR)
+    if hours > DEFAULT_MAX_VIRTUAL_TIME_H:
+        lines.append(f"max_virtual_time_h = {hours}")
     if math != DEFAULT_CONFIG:
         lines += ["", "[board]", f"config = {toml_string(math.spec())}"]
     for cycle, data in chunks:

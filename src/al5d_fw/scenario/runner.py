@@ -20,12 +20,12 @@ from pathlib import Path
 from typing import Protocol
 
 from al5d_fw import __version__
-from al5d_fw.board import CYCLES_PER_MS, Board
+from al5d_fw.board import CYCLES_PER_MS, Board, BoardEvent, BoardObserver, Reply
 from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import FirmwareStartError
 from al5d_fw.health import DEFAULT_LIMITS, Crossing, HealthReport, Limits
-from al5d_fw.protocol import Rejection, WireProfile
+from al5d_fw.protocol import MessageId, Rejection, WireProfile
 from al5d_fw.protocol.profile import UNSCALED
 from al5d_fw.scenario.format import (
     Action,
@@ -151,10 +151,26 @@ def condition_check(condition: Condition, board: Board) -> Callable[[], bool]:
     before = len(board.replies)
     if condition.kind == "replies":
         return lambda: len(board.replies) - before >= condition.count
-    return lambda: any(
-        not isinstance(reply.message, Rejection) and reply.message.id is condition.reply
-        for reply in board.replies[before:]
-    )
+    return _reply_came(board, condition.reply)
+
+
+def _reply_came(board: Board, reply: MessageId | None) -> Callable[[], bool]:
+    """Whether a ``reply`` came from now on: each call reads only the replies after those
+    the last one read (the board keeps only the latest)."""
+    cursor = len(board.replies)
+    came = False
+
+    def check() -> bool:
+        nonlocal cursor, came
+        if not came:
+            came = any(
+                not isinstance(r.message, Rejection) and r.message.id is reply
+                for r in board.replies[cursor:]
+            )
+            cursor = len(board.replies)
+        return came
+
+    return check
 
 
 class ProgressBar(Protocol):
@@ -305,6 +321,18 @@ def _board(
     return board
 
 
+def _reply_counter(counts: Counter[str]) -> BoardObserver:
+    """A board observer counting every reply by message name (``bad``: not decoded); the
+    board itself keeps only the latest replies."""
+
+    def count(event: BoardEvent) -> None:
+        if isinstance(event, Reply):
+            message = event.message
+            counts["bad" if isinstance(message, Rejection) else message.id.name] += 1
+
+    return count
+
+
 def _check_trace_path(scenario: Scenario, trace_path: Path | None) -> None:
     """OSError naming ``trace_path`` if it is the scenario's own file."""
     if trace_path is None:
@@ -355,12 +383,10 @@ def run_scenario(
         )
         thresholds = {**scenario.fail_on, **(fail_on or {})}
         limits = DEFAULT_LIMITS.overridden(thresholds)
+        replies: Counter[str] = Counter()
         with _board(scenario, recorder, kinematics, limits, strict_kernel) as board:
+            board.subscribe(_reply_counter(replies))
             end = _Player(scenario, board, recorder, bar, slice_cycles).play()
-    replies = Counter(
-        "bad" if isinstance(reply.message, Rejection) else reply.message.id.name
-        for reply in board.replies
-    )
     return RunSummary(
         scenario=scenario.name,
         end_cycle=end,

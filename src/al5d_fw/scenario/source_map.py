@@ -49,6 +49,9 @@ class SourceMap:
             if in_string is None:
                 self._scan_line(number, line)
             in_string = _string_state(line, in_string)
+        self._by_name: dict[str, list[_Section]] = {}
+        for section in self._sections:
+            self._by_name.setdefault(section.name, []).append(section)
 
     def _scan_line(self, number: int, line: str) -> None:
         header = _HEADER.match(line)
@@ -60,7 +63,7 @@ class SourceMap:
             self._sections[-1].keys.setdefault(_unquote(key.group(1)), number)
 
     def _find(self, table: str, index: int) -> _Section | None:
-        matches = [section for section in self._sections if section.name == table]
+        matches = self._by_name.get(table, [])
         return matches[index] if index < len(matches) else None
 
     def table_line(self, table: str, index: int = 0) -> int:
@@ -77,7 +80,7 @@ class SourceMap:
             return section.keys[key]
         after = 0 if section is None else section.line
         name = f"{table}.{key}" if table else key
-        for child in self._sections:
-            if child.name == name and child.line > after:
+        for child in self._by_name.get(name, []):
+            if child.line > after:
                 return child.line
         return 1 if section is None else section.line

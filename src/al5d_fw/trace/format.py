@@ -15,7 +15,6 @@ import gzip
 import json
 import os
 import re
-import tempfile
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -24,6 +23,8 @@ from types import TracebackType
 from typing import BinaryIO, NoReturn, Self
 
 from al5d_fw.errors import Al5dError
+from al5d_fw.input_file import open_regular
+from al5d_fw.output_file import OutputFile, naming
 from al5d_fw.trace.events import CYCLES_PER_TICK, FORMAT_VERSION, TICK_DIGITS, TraceEvent
 
 MAGIC_LINE = "# al5d-fw trace"
@@ -119,10 +120,12 @@ class TraceWriter:
     """Writes a trace to ``path`` (gzip when it ends ``.gz``); a context manager.
 
     The events go to a temporary file in the same directory, renamed over ``path`` when the
-    writer closes without error; on an exception the temporary file is removed and ``path``
-    is left as it was. With ``in_place`` the events go to ``path`` itself (truncated first),
-    which :meth:`flush` brings up to date for a reader following it; a close that fails
-    keeps what reached it, :meth:`abort` removes it. Kinds and field names must be tokens
+    writer closes without error; on an exception (Ctrl-C, SIGTERM and SIGHUP included) the
+    temporary file is removed and ``path`` is left as it was
+    (:class:`~al5d_fw.output_file.OutputFile`); OSErrors name ``path``. With ``in_place``
+    the events go to ``path`` itself (truncated first), which :meth:`flush` brings up to
+    date for a reader following it; a close that fails keeps what reached it, :meth:`abort`
+    removes it. Kinds and field names must be tokens
     (``[A-Za-z_][A-Za-z0-9_.]*``), cycles non-negative integers.
     """
 
@@ -132,14 +135,16 @@ class TraceWriter:
         header_text = "".join(line + "\n" for line in header.lines())
         if self.path.is_dir():
             raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(self.path))
-        self._temp: Path | None = None
+        self._output: OutputFile | None = None
         if in_place:
             self._raw: BinaryIO = self.path.open("wb")
         else:
-            fd, temp_name = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
-            self._temp = Path(temp_name)
-            os.chmod(temp_name, 0o644)
-            self._raw = os.fdopen(fd, "wb")
+            self._output = OutputFile(self.path)
+            try:
+                self._raw = self._output.open("wb")
+            except BaseException:
+                self._output.discard()
+                raise
         self._out: BinaryIO | gzip.GzipFile = self._raw
         if self.path.name.endswith(".gz"):
             self._out = gzip.GzipFile(
@@ -185,7 +190,10 @@ class TraceWriter:
             self._flush()
 
     def _flush(self) -> None:
-        self._out.write("".join(self._pending).encode("ascii"))
+        try:
+            self._out.write("".join(self._pending).encode("ascii"))
+        except OSError as error:  # the disk full: name the file, not the temporary one
+            raise naming(error, self.path) from None
         self._pending.clear()
 
     def flush(self) -> None:
@@ -206,11 +214,11 @@ class TraceWriter:
             if self._out is not self._raw:
                 self._out.close()
             self._raw.close()
-            if self._temp is not None:
-                os.replace(self._temp, self.path)
+            if self._output is not None:
+                self._output.commit()
         except OSError as error:
             self._discard(self._temp)
-            raise OSError(error.errno, error.strerror or str(error), str(self.path)) from None
+            raise naming(error, self.path) from None
         except BaseException:
             self._discard(self._temp)
             raise
@@ -221,6 +229,11 @@ class TraceWriter:
         (``in_place``: remove ``path``)."""
         if not self._closed:
             self._discard(self.path if self._temp is None else self._temp)
+
+    @property
+    def _temp(self) -> Path | None:
+        """The temporary file (None: ``in_place``)."""
+        return None if self._output is None else self._output.temp
 
     def _discard(self, remove: Path | None) -> None:
         """Close without writing the rest, removing the file ``remove`` (if not None)."""
@@ -235,8 +248,9 @@ class TraceWriter:
 
 
 def _open_binary(path: Path) -> tuple[BinaryIO | gzip.GzipFile, BinaryIO]:
-    """The file's (decompressed) byte stream and the raw file under it."""
-    raw = path.open("rb")
+    """The file's (decompressed) byte stream and the raw file under it; OSError naming the
+    file if it is not a regular file (a FIFO, /dev/zero: input_file.open_regular)."""
+    raw = open_regular(path)
     try:
         magic = raw.read(2)
         raw.seek(0)

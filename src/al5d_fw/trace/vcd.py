@@ -29,7 +29,6 @@ import heapq
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
@@ -46,6 +45,7 @@ from al5d_fw.mcu.clocking import CCLK_HZ, PCLK_HZ, U32_MASK
 from al5d_fw.mcu.pwm import CHANNELS
 from al5d_fw.mcu.pwm_counter import output_sets, reset_counter
 from al5d_fw.mcu.uart import DIVISORS_57600, FRAME_BITS
+from al5d_fw.output_file import OutputFile
 from al5d_fw.trace.events import TraceEvent
 from al5d_fw.trace.format import HEADER_KEYS, TraceHeader, TraceReader
 
@@ -491,14 +491,7 @@ def export_vcd(trace: Path | str, out: Path | str, options: VcdOptions | None = 
     trace, out = Path(trace), Path(out)
     with TraceReader(trace) as reader:
         check_output(trace, out)
-        fd, temp_name = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
-        temp = Path(temp_name)
-        try:
-            os.chmod(fd, 0o644)
-            with os.fdopen(fd, "w", encoding="ascii", newline="\n") as stream:
-                summary = _write(reader, stream, options or VcdOptions())
-            os.replace(temp, out)
-        except BaseException:
-            temp.unlink(missing_ok=True)
-            raise
+        with OutputFile(out) as output:
+            stream = output.open("w", encoding="ascii", newline="\n")
+            summary = _write(reader, stream, options or VcdOptions())
     return summary
