@@ -29,7 +29,7 @@ import threading
 from collections.abc import Callable
 from typing import Any, cast
 
-from serial.rfc2217 import IAC, M_NORMAL, SB, SE, PortManager
+from serial.rfc2217 import COM_PORT_OPTION, DONT, IAC, M_NORMAL, SB, SE, WILL, PortManager
 
 from al5d_fw.link.endpoint import BOARD_LINE, POLL_S, Inbox, LineChange, LineSettings
 from al5d_fw.link.pacing import wall_clock
@@ -85,10 +85,12 @@ class _Connection:
         self.write = write
 
 
-_IAC, _SB, _SE, _WILL, _DONT = 0xFF, 0xFA, 0xF0, 0xFB, 0xFE
+_IAC, _SB, _SE, _WILL, _DONT, _COM_PORT_OPTION = (
+    code[0] for code in (IAC, SB, SE, WILL, DONT, COM_PORT_OPTION)
+)
+"""pyserial's Telnet codes as byte values."""
 _FIRST_COMMAND = 0xEC
 """The lowest Telnet command code (EOF, RFC 1184); below it a byte after IAC is no command."""
-_COM_PORT_OPTION = 0x2C
 MAX_SUBNEGOTIATION = 256
 """Longest subnegotiation accepted, bytes (RFC 2217's values are at most four bytes)."""
 REPORT_INTERVAL_S = 10.0

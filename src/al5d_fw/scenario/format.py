@@ -767,8 +767,7 @@ def _check_duration(ctx: _Context, actions: list[Action], head: _Head) -> None:
     virtual time: refused at the first action that could end beyond it, else at the end."""
     latest = 0
     for action in actions:
-        start = latest + action.after if action.at is None else max(action.at, latest)
-        latest = start + maximum_duration(action.step)
+        latest = max(action.start(latest), latest) + maximum_duration(action.step)
         if latest > ctx.max_cycles:
             reason = f"this action could end at {describe_cycle(latest)}, beyond {ctx.max_time()}"
             raise ctx.error(action.line, reason)

@@ -217,10 +217,10 @@ class TraceWriter:
             if self._output is not None:
                 self._output.commit()
         except OSError as error:
-            self._discard(self._temp)
+            self._discard(in_place_too=False)
             raise naming(error, self.path) from None
         except BaseException:
-            self._discard(self._temp)
+            self._discard(in_place_too=False)
             raise
         self._closed = True
 
@@ -228,23 +228,21 @@ class TraceWriter:
         """Drop everything written: remove the temporary file and leave ``path`` untouched
         (``in_place``: remove ``path``)."""
         if not self._closed:
-            self._discard(self.path if self._temp is None else self._temp)
+            self._discard(in_place_too=True)
 
-    @property
-    def _temp(self) -> Path | None:
-        """The temporary file (None: ``in_place``)."""
-        return None if self._output is None else self._output.temp
-
-    def _discard(self, remove: Path | None) -> None:
-        """Close without writing the rest, removing the file ``remove`` (if not None)."""
+    def _discard(self, in_place_too: bool) -> None:
+        """Close without writing the rest and remove the temporary file (``in_place``:
+        remove ``path`` only if ``in_place_too``)."""
         self._closed = True
         self._pending.clear()
         for stream in (self._out, self._raw):
             with contextlib.suppress(OSError, ValueError):
                 stream.close()
-        if remove is not None:
+        if self._output is not None:
+            self._output.discard()
+        elif in_place_too:
             with contextlib.suppress(OSError):
-                remove.unlink(missing_ok=True)
+                self.path.unlink(missing_ok=True)
 
 
 def _open_binary(path: Path) -> tuple[BinaryIO | gzip.GzipFile, BinaryIO]:
