@@ -141,6 +141,35 @@ def _add_plot(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.set_defaults(handler=plot)
 
 
+def _add_perfetto(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from pathlib import Path
+
+    def perfetto(args: argparse.Namespace) -> int:
+        from al5d_fw.trace.perfetto import export_perfetto
+
+        summary = export_perfetto(args.trace, args.out, progress=sys.stderr.isatty())
+        print(
+            f"{args.out}: {summary.events} events, {summary.tracks} tracks "
+            f"({len(summary.tasks)} tasks), {summary.slices} slices, {summary.instants} "
+            f"instants, {summary.counter_values} counter values"
+        )
+        if not summary.tasks:
+            print(
+                "al5d-fw perfetto: no task tracks: they need a verbose trace "
+                "(al5d-fw run SCENARIO --verbose)",
+                file=sys.stderr,
+            )
+        return 0
+
+    p = sub.add_parser(
+        "perfetto",
+        help="convert a trace to a Perfetto trace (ui.perfetto.dev; needs al5d-fw[perfetto])",
+    )
+    p.add_argument("trace", type=Path, help="trace file (plain or gzip)")
+    p.add_argument("out", type=Path, help="Perfetto trace to write (.pftrace)")
+    p.set_defaults(handler=perfetto)
+
+
 def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pathlib import Path
 
@@ -260,18 +289,20 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.set_defaults(handler=bless)
 
 
+def _address(text: str) -> tuple[str, int]:
+    """An ``[HOST:]PORT`` option (host 127.0.0.1 unless given, port 0: any free one)."""
+    from al5d_fw.link.command import parse_address
+
+    try:
+        return parse_address(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pathlib import Path
 
     from al5d_fw.user_c.options import add_c_arguments
-
-    def address(text: str) -> tuple[str, int]:
-        from al5d_fw.link.command import parse_address
-
-        try:
-            return parse_address(text)
-        except ValueError as error:
-            raise argparse.ArgumentTypeError(str(error)) from None
 
     def speed(text: str) -> float:
         from al5d_fw.link.command import parse_speed
@@ -303,6 +334,7 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
             verbose=args.verbose,
             record=args.record,
             config=dataclasses.replace(DEFAULT_CONFIG, math=math),
+            view=args.view,
         )
         return run_serve(options)
 
@@ -315,8 +347,8 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "--pty", action="store_true", help="make a pty (the default when no other endpoint)"
     )
     p.add_argument("--link", type=Path, metavar="PATH", help="symlink to the pty, removed on exit")
-    p.add_argument("--tcp", type=address, metavar="[HOST:]PORT", help="raw TCP server")
-    p.add_argument("--rfc2217", type=address, metavar="[HOST:]PORT", help="RFC 2217 server")
+    p.add_argument("--tcp", type=_address, metavar="[HOST:]PORT", help="raw TCP server")
+    p.add_argument("--rfc2217", type=_address, metavar="[HOST:]PORT", help="RFC 2217 server")
     p.add_argument(
         "--port", metavar="URL", help="use this serial port (device or pyserial URL) as the line"
     )
@@ -335,8 +367,38 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         metavar="SCENARIO.toml",
         help="write the host traffic on exit as a scenario for al5d-fw run",
     )
+    p.add_argument(
+        "--view",
+        type=_address,
+        metavar="[HOST:]PORT",
+        help="serve a live view of the arm in the browser (needs al5d-fw[view]; docs/viewing.md)",
+    )
     add_c_arguments(p)
     p.set_defaults(handler=serve)
+
+
+def _add_view(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from pathlib import Path
+
+    def view(args: argparse.Namespace) -> int:
+        from al5d_fw.view.command import run_view
+
+        return run_view(args.trace, args.view)
+
+    p = sub.add_parser(
+        "view",
+        help="play a trace in the browser: the arm, outputs, packets, tasks (needs al5d-fw[view])",
+        epilog="Ctrl-C stops (exit status 0); a bad trace is one line and exit status 2.",
+    )
+    p.add_argument("trace", type=Path, help="trace file (plain or gzip)")
+    p.add_argument(
+        "--view",
+        type=_address,
+        default=("127.0.0.1", 0),
+        metavar="[HOST:]PORT",
+        help="where the page is served (default 127.0.0.1, any free port)",
+    )
+    p.set_defaults(handler=view)
 
 
 def _add_client(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -509,9 +571,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_rtos_replay(sub)
     _add_vcd(sub)
     _add_plot(sub)
+    _add_perfetto(sub)
     _add_run(sub)
     _add_bless(sub)
     _add_serve(sub)
+    _add_view(sub)
     _add_client(sub)
     _add_play(sub)
     _add_diff(sub)

@@ -8,14 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from al5d_fw.analysis.plot import (
-    PlotUnavailableError,
-    end_effector,
-    joints_from_matches,
-    match_to_joint,
-    plot_trace,
-    read_series,
-)
+from al5d_fw.analysis.plot import PlotUnavailableError, end_effector, plot_trace, read_series
+from al5d_fw.analysis.servo import joints_from_matches, match_to_joint
 from al5d_fw.board import Board, ms
 from al5d_fw.cli import main
 from al5d_fw.firmware.common import CENTI, START_JOINTS, START_POSE

@@ -36,8 +36,8 @@ def test_sink_sees_creations_operations_isrs_switches_and_ticks() -> None:
         return events
 
     events = in_both_modes(run_once)
-    summary = [(e.kind, e.data.get("name", e.data.get("call"))) for e in events]
-    assert summary[:4] == [
+    summary = [(e.kind, e.data["name"]) for e in events if e.kind == "create"]
+    assert summary == [
         ("create", "q"),
         ("create", "C"),
         ("create", "IDLE"),

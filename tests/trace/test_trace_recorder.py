@@ -18,6 +18,7 @@ from al5d_fw.protocol import (
     RejectReason,
 )
 from al5d_fw.trace import TraceEvent, TraceHeader, TraceReader, TraceRecorder, TraceWriter
+from al5d_fw.trace.events import CYCLES_PER_TICK
 from al5d_fw.trace.recorder import message_fields, value_text
 
 HEADER = TraceHeader("al5d-fw test", "cmsis-cubic/lerp", "recorder", verbose=False)
@@ -124,11 +125,22 @@ def test_verbose_adds_kernel_events(tmp_path: Path, plain: tuple[Path, list[Trac
         events = list(reader)
     kinds = {event.kind for event in events}
     assert {"k.switch", "k.op", "k.create", "k.isr", "k.isr_exit"} <= kinds
-    assert "k.tick" not in kinds
+    assert {"k.state", "k.tick", "k.timer", "k.timer_exit"} <= kinds
+    _only_switching_ticks(events)
     switch = of_kind(events, "k.switch")[0]
     assert [name for name, _ in switch.fields] == ["task", "from", "to"]
     assert [e for e in events if not e.kind.startswith("k.")] == plain[1]
     assert recorder.counts["k.switch"] == len(of_kind(events, "k.switch"))
+
+
+def _only_switching_ticks(events: list[TraceEvent]) -> None:
+    """Each written tick is followed by the switch it asked for, in its cycle; far fewer
+    ticks are written than passed (those that only count are left out)."""
+    ticks = [i for i, event in enumerate(events) if event.kind == "k.tick"]
+    for index in ticks:
+        after = [e for e in events[index + 1 :] if e.cycle == events[index].cycle]
+        assert any(e.kind in ("k.switch", "k.resched") for e in after), events[index]
+    assert 0 < len(ticks) < events[-1].cycle // CYCLES_PER_TICK // 2
 
 
 def test_reset_message_is_recorded(tmp_path: Path) -> None:

@@ -1,9 +1,8 @@
 """Plot a trace: servo pulse widths over time and the end-effector path (docs/viewing.md).
 
 The joint angles are recovered from the effective match values by inverting the servo
-calibration (REFERENCE.md 2, Table 5: two straight segments per joint through the neutral
-point, as :func:`al5d_fw.firmware.pwm.match_value`, here in float64 and without its
-truncation), and the path is the float64 reference forward kinematics
+calibration (:func:`al5d_fw.analysis.servo.match_to_joint`, REFERENCE.md 2, Table 5), and the
+path is the float64 reference forward kinematics
 (:func:`al5d_fw.analysis.reference.forward`) of those angles. matplotlib (the ``plot``
 extra) is imported only by :func:`plot_trace`, with the Agg canvas (no display needed).
 """
@@ -15,15 +14,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from al5d_fw.analysis.reference import Vector6, forward
+from al5d_fw.analysis.reference import forward
+from al5d_fw.analysis.servo import joints_from_matches
 from al5d_fw.errors import Al5dError
-from al5d_fw.firmware.common import CENTI
-from al5d_fw.firmware.pwm import CALIBRATION, COUNTS_PER_US
+from al5d_fw.firmware.pwm import COUNTS_PER_US
 from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.output_file import OutputFile
+from al5d_fw.trace.convert import check_output
 from al5d_fw.trace.events import TraceEvent
 from al5d_fw.trace.format import TraceReader
-from al5d_fw.trace.vcd import check_output
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -41,27 +40,6 @@ class PlotError(Al5dError, ValueError):
 
 class PlotUnavailableError(Al5dError, RuntimeError):
     """matplotlib is not installed."""
-
-
-def match_to_joint(joint: int, match: float) -> float:
-    """Joint ``joint`` (0..5) at match value ``match`` (PWM counts): degrees (q5: grip mm).
-
-    The inverse of the ideal calibration line; values beyond Table 5's ends extrapolate
-    the outer segment."""
-    cal = CALIBRATION[joint]
-    high_side = (match - cal.neutral_match) * (cal.high_match - cal.neutral_match) >= 0
-    end_value, end_match = (
-        (cal.high_value, cal.high_match) if high_side else (cal.low_value, cal.low_match)
-    )
-    slope = (end_value - cal.neutral_value) / (end_match - cal.neutral_match)
-    value = cal.neutral_value + (match - cal.neutral_match) * slope
-    return value if joint == 5 else value / CENTI
-
-
-def joints_from_matches(matches: Sequence[int]) -> Vector6:
-    """q0..q4 in degrees and q5 in mm from MR1..MR6 (PWM counts)."""
-    q0, q1, q2, q3, q4, q5 = (match_to_joint(joint, m) for joint, m in enumerate(matches))
-    return (q0, q1, q2, q3, q4, q5)
 
 
 def end_effector(matches: Sequence[int]) -> tuple[float, float, float]:

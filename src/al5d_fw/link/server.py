@@ -25,6 +25,11 @@ Host bytes wait in the inbox (readers block: flow control to the host) while mor
 ``--trace OUT`` is written as the session goes (:mod:`al5d_fw.link.live_trace`); ``--record``
 at the stop, through a temporary file that is removed if writing fails. Either naming a
 directory, or a file in a missing directory, is refused at the start.
+
+``--view`` (:mod:`al5d_fw.view.live`, imported only then): the board thread polls the view
+after each step (it publishes a snapshot about 30 times a second while the outputs change)
+and wakes for the next publish slot; the page's web server runs in a thread of its own and
+never touches the board.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Self
+from typing import TYPE_CHECKING, Self
 
 from al5d_fw.board import CYCLES_PER_MS, Board, BoardEvent, BoardReset
 from al5d_fw.errors import Al5dError
@@ -58,7 +63,7 @@ from al5d_fw.link.live_trace import LiveTrace
 from al5d_fw.link.pacing import LagMeter, LagReport, Pacer, check_speed
 from al5d_fw.link.port import SerialPortEndpoint
 from al5d_fw.link.rfc2217 import Rfc2217Endpoint
-from al5d_fw.link.tcp import TcpEndpoint
+from al5d_fw.link.tcp import TcpEndpoint, format_address
 from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.mcu.uart import ByteReceived, ByteSent
 from al5d_fw.output_file import write_output
@@ -69,6 +74,9 @@ from al5d_fw.scenario.runner import trace_header
 from al5d_fw.trace import TraceHeader, TraceRecorder
 from al5d_fw.user_c.build import BuildError
 from al5d_fw.user_c.runtime import UserCodeError
+
+if TYPE_CHECKING:
+    from al5d_fw.view.live import LiveView
 
 MAX_WAIT_S = 0.05
 """Longest sleep of the board thread, seconds."""
@@ -116,6 +124,8 @@ class ServeOptions:
     verbose: bool = False
     record: Path | None = None
     config: FirmwareConfig = DEFAULT_CONFIG
+    view: tuple[str, int] | None = None
+    """The live view page's (host, port), port 0: any free one (docs/viewing.md)."""
 
 
 @dataclass(frozen=True)
@@ -168,11 +178,13 @@ class Server:
         self.pty_path: str | None = None
         self.tcp_address: tuple[str, int] | None = None
         self.rfc2217_address: tuple[str, int] | None = None
+        self.view_url: str | None = None
         self.name = scenario_name(options.record)
         self._inbox = Inbox()
         self._pacer = Pacer(check_speed(options.speed))
         self._lag = LagMeter()
         self._endpoints: list[Endpoint] = []
+        self._view: LiveView | None = None
         self._stopping = threading.Event()
         self._ended = threading.Event()
         self._thread: threading.Thread | None = None
@@ -214,6 +226,7 @@ class Server:
         ServeError on failure, with nothing left behind (no trace file, no link)."""
         if self._board is not None:
             raise ServeError("already started")
+        view = self._make_view()
         endpoints = self._make_endpoints()
         self._check_outputs()
         for endpoint in endpoints:
@@ -223,6 +236,15 @@ class Server:
                 self._close_endpoints()
                 raise ServeError(_os_text(endpoint.option(), error)) from error
             self._endpoints.append(endpoint)
+        if view is not None:
+            try:
+                view.open()
+            except OSError as error:
+                self._close_endpoints()
+                assert self.options.view is not None
+                label = f"--view {format_address(self.options.view)}"
+                raise ServeError(_os_text(label, error)) from error
+            self._view = view
         try:
             self._board = self._boot()
         except OSError as error:
@@ -232,8 +254,12 @@ class Server:
             self._close_endpoints()
             raise
         self._addresses()
-        for endpoint in self._endpoints:
-            if (exposure := endpoint.exposure()) is not None:
+        self._start_view()
+        outlets: list[Endpoint | LiveView] = [*self._endpoints]
+        if self._view is not None:
+            outlets.append(self._view)
+        for outlet in outlets:
+            if (exposure := outlet.exposure()) is not None:
                 self._warn(exposure)
         settings = dataclasses.replace(self.options.config, math=DEFAULT_CONFIG.math)
         if self.options.record is not None and settings != DEFAULT_CONFIG:
@@ -241,6 +267,34 @@ class Server:
         self._started_wall = self._pacer.now()
         self._thread = threading.Thread(target=self._run, name="serve board", daemon=True)
         self._thread.start()
+
+    def _make_view(self) -> LiveView | None:
+        """The live view of ``--view`` (ServeError without Starlette and uvicorn)."""
+        if self.options.view is None:
+            return None
+        from al5d_fw.view import ViewUnavailableError
+        from al5d_fw.view.live import LiveView
+
+        try:
+            return LiveView(self.options.view)
+        except ViewUnavailableError as error:
+            raise ServeError(str(error)) from None
+
+    def _start_view(self) -> None:
+        """Serve the page; if that fails, undo the start (ServeError)."""
+        if self._view is None:
+            return
+        from al5d_fw.view.server import ViewServerError
+
+        try:
+            self._view.start()
+        except ViewServerError as error:
+            self._close_endpoints()
+            if self._board is not None:
+                self._board.close()
+            self._close_trace(error)
+            raise ServeError(str(error)) from error
+        self.view_url = self._view.url
 
     def _make_endpoints(self) -> list[Endpoint]:
         options, inbox = self.options, self._inbox
@@ -297,6 +351,8 @@ class Server:
             recorder.attach(board)
         self._recorder = recorder
         board.subscribe(self._board_event)
+        if self._view is not None:
+            self._view.attach(board)
         return board
 
     def _addresses(self) -> None:
@@ -309,8 +365,12 @@ class Server:
                 self.pty_path = getattr(endpoint, "path", None)
 
     def endpoints(self) -> list[str]:
-        """Where hosts connect, one line each (``pty /dev/pts/4``, ``tcp 127.0.0.1:5000``)."""
-        return [endpoint.describe() for endpoint in self._endpoints]
+        """Where hosts connect, one line each (``pty /dev/pts/4``, ``tcp 127.0.0.1:5000``),
+        then the view page's address (``view http://127.0.0.1:8123/``)."""
+        lines = [endpoint.describe() for endpoint in self._endpoints]
+        if self._view is not None:
+            lines.append(self._view.describe())
+        return lines
 
     @property
     def running(self) -> bool:
@@ -357,8 +417,11 @@ class Server:
             raise ServeError("; ".join(problems))
 
     def _close_endpoints(self) -> None:
+        """Close the endpoints and the view page (its streams end, its port is freed)."""
         for endpoint in self._endpoints:
             endpoint.close()
+        if self._view is not None:
+            self._view.close()
 
     def _close_trace(self, failure: BaseException | None = None) -> None:
         """Close the trace: written in full, or (a ``failure``: at the start, or the user's
@@ -417,6 +480,8 @@ class Server:
         late = None if due is None or due >= step_to else pacer.now() - pacer.wall_at(due)
         if late is not None and self._lag.observe(late):
             self._lag_warning(board, late)
+        if self._view is not None:
+            self._view.poll(board, pacer.now())
         if wait and step_to >= target:
             self._sleep(board)
 
@@ -424,6 +489,8 @@ class Server:
         pacer = self._pacer
         due = board.next_activity()
         timeout = MAX_WAIT_S if due is None else pacer.wall_at(due + 1) - pacer.now()
+        if self._view is not None:
+            timeout = min(timeout, self._view.wake_in(pacer.now()))
         timeout = min(MAX_WAIT_S, max(MIN_WAIT_S, timeout))
         self._inbox.wait(timeout, want_data=self._can_take(board))
 
@@ -543,6 +610,8 @@ class Server:
             f"board resets: {stats.resets}",
         ]
         lines += [endpoint.report() for endpoint in self._endpoints]
+        if self._view is not None:
+            lines.append(self._view.report())
         lines += [f"warning: {text}" for text in stats.warnings]
         if self._board is not None:
             lines += self._board.health_report().lines()

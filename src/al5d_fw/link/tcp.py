@@ -59,6 +59,18 @@ def is_loopback(host: str) -> bool:
     return address.is_loopback
 
 
+def exposed_on(host: str) -> str | None:
+    """Where a socket bound to ``host`` can be reached from other machines: "all network
+    interfaces", "the network address HOST", or None for a loopback address."""
+    if is_loopback(host):
+        return None
+    try:
+        everywhere = ipaddress.ip_address(host).is_unspecified
+    except ValueError:
+        everywhere = False
+    return "all network interfaces" if everywhere else f"the network address {host}"
+
+
 class Session:
     """One connected client: a reader thread (host bytes to the endpoint) and an output
     queue (board bytes to the client). Subclasses change the byte encoding both ways."""
@@ -186,14 +198,9 @@ class TcpEndpoint(Endpoint):
     def exposure(self) -> str | None:
         """A warning when the bound address is not a loopback one (None when it is)."""
         assert self.address is not None
-        host = self.address[0]
-        if is_loopback(host):
+        where = exposed_on(self.address[0])
+        if where is None:
             return None
-        try:
-            everywhere = ipaddress.ip_address(host).is_unspecified
-        except ValueError:
-            everywhere = False
-        where = "all network interfaces" if everywhere else f"the network address {host}"
         return (
             f"{self.describe()} listens on {where}: anyone who can reach this machine can "
             f"connect and drive the emulated board (send it commands, read its replies); "

@@ -243,6 +243,8 @@ class TaskKernel:
         self.ready_lists[priority].insert_end(tcb.generic_item)
         if tcb is not self.current:  # traceMOVED_TASK_TO_READY_STATE
             self.observer.moved_to_ready(tcb, self.clock.now)
+            if self.trace is not None:
+                self.trace_state(tcb)
 
     def running_task(self) -> TCB:
         """pxCurrentTCB (there is always one once a task exists)."""
@@ -279,6 +281,8 @@ class TaskKernel:
                 self.top_ready_priority = priority
             self.ready_lists[priority].insert_end(unblocked.generic_item)
             self.observer.moved_to_ready(unblocked, self.clock.now)
+            if self.trace is not None:
+                self.trace_state(unblocked)
         else:
             self.pending_ready_list.insert_end(unblocked.event_item)
         if unblocked.priority >= current.priority:
@@ -397,6 +401,8 @@ class TaskKernel:
             self.context_switches += 1
             still_ready = previous.generic_item.container is self.ready_lists[previous.priority]
             self.observer.task_switched(previous, selected, still_ready, self.clock.now)
+            if not still_ready and self.trace is not None:
+                self.trace_state(previous)
         if self.trace is not None:
             if selected is previous:
                 self.emit("resched", {})
@@ -456,6 +462,8 @@ class TaskKernel:
                         self.top_ready_priority = priority
                     ready_lists[priority].insert_end(head)
                     self.observer.moved_to_ready(tcb, self.clock.now)
+                    if self.trace is not None:
+                        self.trace_state(tcb)
                     if priority >= current_priority:
                         switch_required = True
             if ready_lists[current.priority].length > 1 and self.config.use_time_slicing:
@@ -533,6 +541,8 @@ class TaskKernel:
         self.suspend_all()
         address = self.heap.malloc(size)
         self.observer.heap_allocated(self.heap.free_bytes(), self.clock.now)  # traceMALLOC
+        if self.trace is not None:
+            self.emit("heap", {"free_heap": self.heap.free_bytes()})
         yield from self.resume_all_gen()
         return address
 
@@ -540,6 +550,8 @@ class TaskKernel:
         """vPortFree inside vTaskSuspendAll / xTaskResumeAll."""
         self.suspend_all()
         self.heap.free(address)
+        if self.trace is not None:
+            self.emit("heap", {"free_heap": self.heap.free_bytes()})
         yield from self.resume_all_gen()
 
     def run_now(self, gen: Generator[Signal, None, ResultT]) -> ResultT:
@@ -769,6 +781,8 @@ class TaskKernel:
         if tcb.event_item.container is not None:
             list_remove(tcb.event_item)
         self.suspended_list.insert_end(tcb.generic_item)
+        if tcb is not self.current and self.trace is not None:
+            self.trace_state(tcb)
         if tcb is self.current and self.yield_within_api():
             yield SWITCHED
 
@@ -864,6 +878,8 @@ class TaskKernel:
         self.task_number += 1
         if self.trace is not None:
             self.emit("deleted", {"victim": tcb.name})
+            if tcb is not self.current:
+                self.trace_state(tcb)
         if tcb is self.current and self.yield_within_api():
             yield SWITCHED
 
@@ -899,14 +915,46 @@ class TaskKernel:
         tcb = self.handle(task)
         if tcb is self.current:
             return TaskState.RUNNING
+        return self.waiting_state(tcb)[0]
+
+    def waiting_state(self, tcb: TCB) -> tuple[TaskState, str | None, int | None]:
+        """eTaskGetState's answer from ``tcb``'s lists alone (never RUNNING), the event list
+        it waits in (its name, e.g. ``xSerialReceive.xTasksWaitingToReceive``) and the tick
+        count at which it wakes (None: no timeout)."""
         container = tcb.generic_item.container
+        event = tcb.event_item.container
+        on = None if event is None or event is self.pending_ready_list else event.name
         if container is self.delayed_list or container is self.overflow_delayed_list:
-            return TaskState.BLOCKED
+            return TaskState.BLOCKED, on, tcb.generic_item.value
         if container is self.suspended_list:
-            return TaskState.SUSPENDED if tcb.event_item.container is None else TaskState.BLOCKED
+            return (TaskState.SUSPENDED if event is None else TaskState.BLOCKED), on, None
         if container is self.tasks_waiting_termination or container is None:
-            return TaskState.DELETED
-        return TaskState.READY
+            return TaskState.DELETED, None, None
+        return TaskState.READY, None, None
+
+    def trace_state(self, tcb: TCB) -> None:
+        """A ``state`` event for ``tcb``, which is not (or no longer) running: ``state``
+        ready, blocked, suspended or deleted, ``on`` the event list it waits in, ``wake_tick``
+        the tick count of its timeout (callers test ``self.trace`` first)."""
+        state, on, wake_tick = self.waiting_state(tcb)
+        self.emit(
+            "state", {"subject": tcb.name, "state": state.value, "on": on, "wake_tick": wake_tick}
+        )
+
+    def task_table(self) -> list[tuple[TCB, TaskState]]:
+        """Every task that exists and its eTaskGetState, in task-number order; reads the
+        lists without moving a cursor (unlike :meth:`system_state`), for a debugger view."""
+        lists = [
+            *self.ready_lists,
+            self.delayed_list,
+            self.overflow_delayed_list,
+            self.suspended_list,
+            self.tasks_waiting_termination,
+        ]
+        tasks = [item.owner for task_list in lists for item in task_list.items()]
+        return [(tcb, self.task_state(tcb)) for tcb in sorted(
+            (tcb for tcb in tasks if tcb is not None), key=lambda tcb: tcb.number
+        )]
 
     def waits_forever(self, task: TCB) -> bool:
         """The task is in xSuspendedTaskList: suspended, or blocked with no timeout

@@ -242,10 +242,14 @@ class TimerService:
                     yield from self._command_gen(timer, TimerCommand.START, next_expire_time, 0)
                 late = (time_now - next_expire_time) & TICK_MASK
                 kernel.observer.timer_expired(timer.name, timer.period, late, kernel.clock.now)
+                if kernel.trace is not None:
+                    kernel.emit("timer", {"name": timer.name})
                 body = timer.callback(timer)  # pxTimer->pxCallbackFunction( pxTimer )
                 if body is not None:
                     assert kernel.current is not None
                     yield from kernel.run_user_code(kernel.current, body)
+                if kernel.trace is not None:
+                    kernel.emit("timer_exit", {"name": timer.name})
             else:
                 self.last_time = time_now
                 if not queue.messages_waiting:  # vQueueWaitForMessageRestricted
@@ -353,9 +357,13 @@ class TimerService:
         kernel = self.kernel
         late = (time_now - expire_time) & TICK_MASK
         kernel.observer.timer_expired(timer.name, timer.period, late, kernel.clock.now)
+        if kernel.trace is not None:
+            kernel.emit("timer", {"name": timer.name})
         body = timer.callback(timer)
         if body is not None:
-            yield from self.kernel.run_user_code(self.kernel.running_task(), body)
+            yield from kernel.run_user_code(kernel.running_task(), body)
+        if kernel.trace is not None:
+            kernel.emit("timer_exit", {"name": timer.name})
 
     def delete(self, timer: Timer, block_ticks: int = 0) -> KernelCall:
         """xTimerDelete: the service task frees the timer's block."""

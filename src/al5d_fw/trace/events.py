@@ -41,6 +41,11 @@ VERBOSE_KINDS = frozenset(
         "k.disinherit",
         "k.deleted",
         "k.resched",
+        "k.state",
+        "k.tick",
+        "k.timer",
+        "k.timer_exit",
+        "k.heap",
     }
 )
 """Kernel events, recorded only at the verbose level."""

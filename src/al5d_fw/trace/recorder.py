@@ -196,6 +196,8 @@ class TraceRecorder:
 
     def _kernel_event(self, event: KernelEvent) -> None:
         if event.kind == "tick":
+            if event.data["switch_requested"]:
+                self._emit(event.cycle, "k.tick", (("task", value_text(event.task)),))
             return
         fields = [("task", value_text(event.task))]
         fields.extend((key, value_text(value)) for key, value in event.data.items())

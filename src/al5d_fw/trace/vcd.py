@@ -24,18 +24,14 @@ falls (at the last event when the counter is stopped), or later with ``until_cyc
 
 from __future__ import annotations
 
-import errno
 import heapq
 import math
-import os
-import sys
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, TextIO
 
-from tqdm import tqdm
 from vcd import VCDWriter
 from vcd.writer import Variable
 
@@ -46,6 +42,7 @@ from al5d_fw.mcu.pwm import CHANNELS
 from al5d_fw.mcu.pwm_counter import output_sets, reset_counter
 from al5d_fw.mcu.uart import DIVISORS_57600, FRAME_BITS
 from al5d_fw.output_file import OutputFile
+from al5d_fw.trace.convert import check_output, progress
 from al5d_fw.trace.events import TraceEvent
 from al5d_fw.trace.format import HEADER_KEYS, TraceHeader, TraceReader
 
@@ -57,8 +54,6 @@ PIN_NAMES = tuple(f"pwm{channel}" for channel in CHANNELS)
 BUS_NAMES = tuple(f"mr{register}" for register in range(7))
 
 _ALL_CHANNELS = sum(1 << channel for channel in CHANNELS)
-_PROGRESS_EVERY = 4096
-"""Events between two progress bar updates."""
 _PWM_KINDS = frozenset({"pwm", "pwm_counter", "pwm_enable"})
 _BIT_CYCLES = Fraction(CCLK_HZ) / DIVISORS_57600.rate(PCLK_HZ)
 """One UART bit at the firmware's 57 565.8 baud: 12 160 / 7 CPU cycles."""
@@ -428,22 +423,6 @@ def _comment(header: TraceHeader) -> str:
     return "\n".join(line.replace("$", "") for line in lines)
 
 
-def _progress(events: Iterable[TraceEvent], enabled: bool) -> Iterator[TraceEvent]:
-    """``events``, counted on a tqdm bar on stderr when ``enabled``."""
-    if not enabled:
-        yield from events
-        return
-    with tqdm(desc="vcd", unit=" events", unit_scale=True, file=sys.stderr) as bar:
-        pending = 0
-        for event in events:
-            yield event
-            pending += 1
-            if pending == _PROGRESS_EVERY:
-                bar.update(pending)
-                pending = 0
-        bar.update(pending)
-
-
 def _write(reader: TraceReader, stream: TextIO, options: VcdOptions) -> VcdSummary:
     """Stream the events of ``reader`` into a VCD on ``stream``."""
     writer = VCDWriter(
@@ -456,7 +435,7 @@ def _write(reader: TraceReader, stream: TextIO, options: VcdOptions) -> VcdSumma
     dump = _Dump(writer, options)
     pins = PwmPins(dump.edge)
     count = previous = 0
-    for event in _progress(reader, options.progress):
+    for event in progress(reader, options.progress, "vcd"):
         count += 1
         try:
             if event.cycle < previous:
@@ -469,17 +448,6 @@ def _write(reader: TraceReader, stream: TextIO, options: VcdOptions) -> VcdSumma
             raise VcdExportError(f"{reader.path}: line {line}: {error}") from None
     end_us = dump.close(_run_out(pins, options.until_cycle))
     return VcdSummary(count, end_us, tuple(dump.names))
-
-
-def check_output(source: Path, out: Path) -> None:
-    """OSError naming ``out`` when it cannot be written from ``source``: a directory,
-    ``source`` itself, or in a directory that does not exist."""
-    if out.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "is a directory", str(out))
-    if out.exists() and source.exists() and os.path.samefile(source, out):
-        raise OSError(errno.EEXIST, "is the trace itself: give another output file", str(out))
-    if not out.parent.is_dir():
-        raise FileNotFoundError(errno.ENOENT, "no such directory for the output", str(out))
 
 
 def export_vcd(trace: Path | str, out: Path | str, options: VcdOptions | None = None) -> VcdSummary:
