@@ -192,10 +192,10 @@ def test_frames_sample_the_trace_on_the_pwm_grid() -> None:
 @pytest.mark.parametrize(
     ("line", "reason"),
     [
-        ("0 0 pwm ch=1 value=abc", "line 7: pwm event: value=abc is not an integer"),
-        ("0 0 pwm ch=9 value=1", "line 7: pwm event: ch=9 is not a PWM1 channel (0..6)"),
-        ("0 0 pwm_enable", "line 7: pwm_enable event: missing field 'mask'"),
-        ("0 0 led level=2", "line 7: led event: level=2 is not 0 or 1"),
+        ("0 0 pwm ch=1 value=abc", "line 7: pwm value='abc' is not an integer"),
+        ("0 0 pwm ch=9 value=1", "line 7: pwm ch=9 is not a PWM1 channel (0..6)"),
+        ("0 0 pwm_enable", "line 7: pwm_enable event without field mask"),
+        ("0 0 led level=2", "line 7: led level=2 is not 0 or 1"),
     ],
 )
 def test_a_malformed_event_names_its_line(tmp_path: Path, line: str, reason: str) -> None:

@@ -214,7 +214,7 @@ def test_bad_traces_are_one_line_and_exit_2(
             "line 8: cycle 4 is before the previous"
         ),
         _bad(tmp_path, "badvalue.trace", header + "0 0 led level=1\n0 0 pwm ch=1 value=x\n"): (
-            "line 8: pwm event: value=x is not an integer"
+            "line 8: pwm value='x' is not an integer"
         ),
         _bad(tmp_path, "empty.trace", header): "line 7: no events (nothing to show)",
         tmp_path / "missing.trace": "No such file or directory",

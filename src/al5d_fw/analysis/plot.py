@@ -100,9 +100,8 @@ def read_series(trace: Path | str) -> PwmSeries:
 def _integer(path: Path, event: TraceEvent, name: str) -> int:
     """Field ``name`` of ``event`` as an integer (decimal or 0x hex); PlotError if malformed."""
     try:
-        text = event.get(name)
-        return int(text, 16) if text.startswith("0x") else int(text)
-    except (KeyError, ValueError):
+        return event.integer(name)
+    except ValueError:
         raise PlotError(
             f"{path}: {event.kind} event at cycle {event.cycle}: bad or missing {name}"
         ) from None

@@ -59,6 +59,16 @@ def is_loopback(host: str) -> bool:
     return address.is_loopback
 
 
+def listen(address: tuple[str, int]) -> tuple[socket.socket, tuple[str, int]]:
+    """A socket listening on ``address`` (host, port; port 0: any free one; IPv6 for a
+    host with a colon) and the address it is bound to; OSError when it is taken."""
+    host, port = address
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    listener = socket.create_server((host, port), family=family)
+    bound = listener.getsockname()
+    return listener, (str(bound[0]), int(bound[1]))
+
+
 def exposed_on(host: str) -> str | None:
     """Where a socket bound to ``host`` can be reached from other machines: "all network
     interfaces", "the network address HOST", or None for a loopback address."""
@@ -181,13 +191,9 @@ class TcpEndpoint(Endpoint):
 
     def open(self) -> None:
         """Bind and listen (OSError when the address is taken or not local)."""
-        host, port = self.requested
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        listener = socket.create_server((host, port), family=family)
+        listener, self.address = listen(self.requested)
         listener.settimeout(POLL_S)
         self._listener = listener
-        bound = listener.getsockname()
-        self.address = (str(bound[0]), int(bound[1]))
         self._acceptor = start_thread(self._accept_loop, f"{self.kind} accept")
 
     def describe(self) -> str:

@@ -952,9 +952,8 @@ class TaskKernel:
             self.tasks_waiting_termination,
         ]
         tasks = [item.owner for task_list in lists for item in task_list.items()]
-        return [(tcb, self.task_state(tcb)) for tcb in sorted(
-            (tcb for tcb in tasks if tcb is not None), key=lambda tcb: tcb.number
-        )]
+        numbered = sorted((tcb for tcb in tasks if tcb is not None), key=lambda tcb: tcb.number)
+        return [(tcb, self.task_state(tcb)) for tcb in numbered]
 
     def waits_forever(self, task: TCB) -> bool:
         """The task is in xSuspendedTaskList: suspended, or blocked with no timeout

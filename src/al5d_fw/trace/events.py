@@ -73,3 +73,24 @@ class TraceEvent:
             if key == name:
                 return value
         raise KeyError(name)
+
+    def text(self, name: str) -> str:
+        """The value of field ``name``; ValueError (naming the kind) if the event has none."""
+        try:
+            return self.get(name)
+        except KeyError:
+            raise ValueError(f"{self.kind} event without field {name}") from None
+
+    def integer(self, name: str) -> int:
+        """Field ``name`` as an integer (:func:`field_integer`); ValueError if it is missing
+        or not one."""
+        return field_integer(self.kind, name, self.text(name))
+
+
+def field_integer(kind: str, name: str, text: str) -> int:
+    """The text of field ``name`` of a ``kind`` event as an integer: decimal, or hex after
+    ``0x`` (bytes, masks); ValueError naming the kind and the field if it is not one."""
+    try:
+        return int(text, 16) if text[:2] in ("0x", "0X") else int(text, 10)
+    except ValueError:
+        raise ValueError(f"{kind} {name}={text!r} is not an integer") from None

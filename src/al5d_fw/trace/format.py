@@ -32,6 +32,8 @@ MAGIC_LINE = "# al5d-fw trace"
 
 HEADER_KEYS = ("format", "firmware", "fixmath", "scenario", "verbose")
 """The header keys, in the order they are written."""
+FIRST_EVENT_LINE = 2 + len(HEADER_KEYS)
+"""The line number of a trace's first event: after the first line and one per header key."""
 
 _GZIP_MAGIC = b"\x1f\x8b"
 _FLUSH_EVERY = 4096

@@ -36,8 +36,8 @@ from al5d_fw.errors import Al5dError
 from al5d_fw.output_file import OutputFile
 from al5d_fw.trace.convert import check_output
 from al5d_fw.trace.convert import progress as progress_bar
-from al5d_fw.trace.events import TraceEvent
-from al5d_fw.trace.format import HEADER_KEYS, TraceReader
+from al5d_fw.trace.events import TraceEvent, field_integer
+from al5d_fw.trace.format import FIRST_EVENT_LINE, TraceReader
 
 if TYPE_CHECKING:
     from perfetto.protos.perfetto.trace.perfetto_trace_pb2 import TracePacket, TrackEvent
@@ -174,14 +174,6 @@ _PACKET = _fields("dir", "name")
 _ACTION = _fields("action")
 _CAUSE = _fields("cause")
 _HEALTH = _fields("monitor", "subject", "crossed", "limit", "what")
-
-
-def _int(event: TraceEvent, name: str, text: str) -> int:
-    """Field ``name`` (``text``) of ``event`` as an integer (decimal or ``0x`` hex)."""
-    try:
-        return int(text, 16) if text.startswith("0x") else int(text)
-    except ValueError:
-        raise ValueError(f"{event.kind} {name}={text!r} is not an integer") from None
 
 
 def _passed(result: str) -> bool:
@@ -451,7 +443,7 @@ class _Timeline:
                 packet = self._descriptor()
                 thread = packet.track_descriptor.thread
                 thread.pid = PID
-                thread.tid = _int(event, "number", number)
+                thread.tid = field_integer(event.kind, "number", number)
                 thread.thread_name = name
                 task = self.tasks[name] = _Task(self._describe(packet), thread.tid)
             self._begin(cycle, task.track, READY)
@@ -463,7 +455,8 @@ class _Timeline:
                 holder = self._counter(f"{name} holder", "task number")
                 self._mutexes[name] = holder, self._track(f"{name} held by")
                 self._count(cycle, holder, 0)
-        self._count(cycle, self._counter("Free heap", "bytes"), _int(event, "free_heap", free_heap))
+        free = field_integer(event.kind, "free_heap", free_heap)
+        self._count(cycle, self._counter("Free heap", "bytes"), free)
 
     def _start(self, event: TraceEvent) -> None:
         (task,) = _TASK(event)
@@ -568,7 +561,7 @@ class _Timeline:
     def _heap(self, event: TraceEvent) -> None:
         (free_heap,) = _FREE_HEAP(event)
         track = self._counter("Free heap", "bytes")
-        self._count(event.cycle, track, _int(event, "free_heap", free_heap))
+        self._count(event.cycle, track, field_integer(event.kind, "free_heap", free_heap))
 
     # ------------------------------------------------------------ the board
 
@@ -577,12 +570,12 @@ class _Timeline:
         if channel not in _CHANNELS:
             raise ValueError(f"pwm ch={channel!r} is not a match register 0..6")
         track = self._counter(f"MR{channel}", "PWM counts")
-        self._count(event.cycle, track, _int(event, "value", value))
+        self._count(event.cycle, track, field_integer(event.kind, "value", value))
 
     def _pwm_enable(self, event: TraceEvent) -> None:
         (mask,) = _MASK(event)
         track = self._counter("PWM enable mask", "bit n: channel n")
-        self._count(event.cycle, track, _int(event, "mask", mask))
+        self._count(event.cycle, track, field_integer(event.kind, "mask", mask))
 
     def _pwm_counter(self, event: TraceEvent) -> None:
         action, tc = _PWM_COUNTER(event)
@@ -590,7 +583,8 @@ class _Timeline:
 
     def _led(self, event: TraceEvent) -> None:
         (level,) = _LEVEL(event)
-        self._count(event.cycle, self._counter("LED", "level"), _int(event, "level", level))
+        track = self._counter("LED", "level")
+        self._count(event.cycle, track, field_integer(event.kind, "level", level))
 
     def _rx(self, event: TraceEvent) -> None:
         byte, overrun = _RX(event)
@@ -629,7 +623,8 @@ class _Timeline:
         monitor, subject, crossed, limit, what = _HEALTH(event)
         track = self._track("Health")
         args = (("crossed", crossed), ("limit", limit), ("what", what))
-        self._instant(_int(event, "crossed", crossed), track, f"{monitor}: {subject}", args)
+        cycle = field_integer(event.kind, "crossed", crossed)
+        self._instant(cycle, track, f"{monitor}: {subject}", args)
 
 
 def _write(reader: TraceReader, stream: BinaryIO, progress: bool) -> PerfettoSummary:
@@ -645,7 +640,7 @@ def _write(reader: TraceReader, stream: BinaryIO, progress: bool) -> PerfettoSum
             try:
                 handler(event)
             except ValueError as error:
-                line = len(HEADER_KEYS) + 1 + count
+                line = FIRST_EVENT_LINE - 1 + count
                 raise PerfettoExportError(f"{reader.path}: line {line}: {error}") from None
         if not count % _BATCH:
             timeline.flush()

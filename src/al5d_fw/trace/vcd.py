@@ -44,7 +44,7 @@ from al5d_fw.mcu.uart import DIVISORS_57600, FRAME_BITS
 from al5d_fw.output_file import OutputFile
 from al5d_fw.trace.convert import check_output, progress
 from al5d_fw.trace.events import TraceEvent
-from al5d_fw.trace.format import HEADER_KEYS, TraceHeader, TraceReader
+from al5d_fw.trace.format import FIRST_EVENT_LINE, TraceHeader, TraceReader
 
 CYCLES_PER_US = 100
 """CPU cycles per VCD time unit (1 us at 100 MHz); cycle ``c`` is at ``c // 100``."""
@@ -69,23 +69,11 @@ class VcdExportError(Al5dError, ValueError):
     """A trace that cannot be exported; the message names the file and the event."""
 
 
-def _field_text(event: TraceEvent, name: str) -> str:
-    """Field ``name`` of ``event``; ValueError if it has none."""
-    try:
-        return event.get(name)
-    except KeyError:
-        raise ValueError(f"{event.kind} event without field {name}") from None
-
-
 def _field_int(event: TraceEvent, name: str, low: int, high: int) -> int:
     """Field ``name`` of ``event`` as an integer in low..high (decimal or 0x hex)."""
-    text = _field_text(event, name)
-    try:
-        value = int(text, 16) if text[:2] in ("0x", "0X") else int(text, 10)
-    except ValueError:
-        raise ValueError(f"{event.kind} {name}={text!r} is not an integer") from None
+    value = event.integer(name)
     if not low <= value <= high:
-        raise ValueError(f"{event.kind} {name}={text} is outside {low}..{high}")
+        raise ValueError(f"{event.kind} {name}={event.get(name)} is outside {low}..{high}")
     return value
 
 
@@ -214,7 +202,7 @@ class PwmPins:
         elif event.kind == "pwm_enable":
             self._enabled = _field_int(event, "mask", 0, 0xFF)
         else:
-            action = _field_text(event, "action")
+            action = event.text("action")
             self._counter_action(cycle, action, _field_int(event, "tc", 0, U32_MASK))
         self._plan()
         self._dirty = cycle
@@ -444,7 +432,7 @@ def _write(reader: TraceReader, stream: TextIO, options: VcdOptions) -> VcdSumma
             pins.apply(event)
             dump.event(event)
         except ValueError as error:
-            line = len(HEADER_KEYS) + 1 + count
+            line = FIRST_EVENT_LINE - 1 + count
             raise VcdExportError(f"{reader.path}: line {line}: {error}") from None
     end_us = dump.close(_run_out(pins, options.until_cycle))
     return VcdSummary(count, end_us, tuple(dump.names))

@@ -20,15 +20,13 @@ from pathlib import Path
 
 from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.trace import TraceFormatError, TraceHeader, TraceReader
-from al5d_fw.trace.format import HEADER_KEYS
+from al5d_fw.trace.format import FIRST_EVENT_LINE
 from al5d_fw.view.model import PacketRow, ViewModel, ViewState
 
 FRAME_CYCLES = 2_000_000
 """The frame grid: one PWM period (MR0 = 500 000 counts, 20 ms), cycles."""
 MAX_WINDOW_CYCLES = 20 * CCLK_HZ
 """The longest window one request gets: 20 s of virtual time, cycles."""
-FIRST_EVENT_LINE = len(HEADER_KEYS) + 2
-"""The line of a trace's first event: after the first line and one line per header key."""
 
 
 @dataclass
@@ -78,9 +76,8 @@ def read_frames(path: Path | str, frame_cycles: int = FRAME_CYCLES) -> TraceFram
                 grid = -(-event.cycle // frame_cycles) * frame_cycles
             try:
                 model.feed(event)
-            except (KeyError, ValueError) as error:
-                reason = f"missing field {error}" if isinstance(error, KeyError) else error
-                raise TraceFormatError(reader.path, line, f"{event.kind} event: {reason}") from None
+            except ValueError as error:
+                raise TraceFormatError(reader.path, line, str(error)) from None
         if grid is None:
             raise TraceFormatError(reader.path, line + 1, "no events (nothing to show)")
         _keep(frames, model, grid, shown)

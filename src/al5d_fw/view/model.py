@@ -120,20 +120,10 @@ class ViewState:
     resets: int
 
 
-def _integer(event: TraceEvent, name: str) -> int:
-    """Field ``name`` of ``event`` as an integer (decimal, or hex with ``0x``); ValueError
-    if it is not one, KeyError if it is missing."""
-    text = event.get(name)
-    try:
-        return int(text, 16) if text.startswith("0x") else int(text)
-    except ValueError:
-        raise ValueError(f"{name}={text} is not an integer") from None
-
-
 class ViewModel:
     """The observable state of one board from its trace events (:meth:`feed`, in order);
     ``tasks``: follow the kernel events of a verbose trace. ``version`` grows with every
-    change the page would show. Events with malformed fields raise ValueError or KeyError."""
+    change the page would show. Events with missing or malformed fields raise ValueError."""
 
     def __init__(self, tasks: bool = False) -> None:
         self.version = 0
@@ -150,7 +140,6 @@ class ViewModel:
         self._packets: deque[PacketRow] = deque(maxlen=PACKETS_KEPT)
         self._packets_tuple: tuple[PacketRow, ...] = ()
         self._seq = 0
-        self._follow_tasks = tasks
         self._tasks: dict[str, TaskRow] = {}
         self._tasks_tuple: tuple[TaskRow, ...] | None = () if tasks else None
         self._handlers: dict[str, Callable[[TraceEvent], None]] = {
@@ -160,13 +149,16 @@ class ViewModel:
             "led": self._led,
             "packet": self._packet,
             "reset": self._reset,
-            "k.create": self._k_create,
-            "k.switch": self._k_switch,
-            "k.start": self._k_start,
-            "k.state": self._k_state,
-            "k.inherit": self._k_priority,
-            "k.disinherit": self._k_priority,
         }
+        if tasks:
+            self._handlers |= {
+                "k.create": self._k_create,
+                "k.switch": self._k_switch,
+                "k.start": self._k_start,
+                "k.state": self._k_state,
+                "k.inherit": self._k_priority,
+                "k.disinherit": self._k_priority,
+            }
 
     def feed(self, event: TraceEvent) -> None:
         """Take one event (kinds the view does not show are ignored)."""
@@ -192,33 +184,33 @@ class ViewModel:
         self.version += 1
 
     def _pwm(self, event: TraceEvent) -> None:
-        channel, value = _integer(event, "ch"), _integer(event, "value")
+        channel, value = event.integer("ch"), event.integer("value")
         if channel == 0:
             self.period = value
         elif 1 <= channel <= SERVOS:
             self.matches[channel - 1] = value
         else:
-            raise ValueError(f"ch={channel} is not a PWM1 channel (0..6)")
+            raise ValueError(f"pwm ch={channel} is not a PWM1 channel (0..6)")
         self._outputs_changed()
 
     def _pwm_enable(self, event: TraceEvent) -> None:
-        self.enabled = _integer(event, "mask")
+        self.enabled = event.integer("mask")
         self._outputs_changed()
 
     def _pwm_counter(self, event: TraceEvent) -> None:
-        action = event.get("action")
+        action = event.text("action")
         if action in ("pwm_on", "pwm_off"):
             self.pwm_mode = action == "pwm_on"
         elif action in ("start", "stop", "reset"):
             self.counting = action == "start"
         else:
-            raise ValueError(f"action={action} is not a pwm_counter action")
+            raise ValueError(f"pwm_counter action={action} is not a pwm_counter action")
         self._outputs_changed()
 
     def _led(self, event: TraceEvent) -> None:
-        level = event.get("level")
+        level = event.text("level")
         if level not in ("0", "1"):
-            raise ValueError(f"level={level} is not 0 or 1")
+            raise ValueError(f"led level={level} is not 0 or 1")
         self.led = level == "1"
         self.version += 1
 
@@ -228,7 +220,7 @@ class ViewModel:
         self.period, self.matches, self.enabled = 0, [0] * SERVOS, 0
         self.pwm_mode = self.counting = self.led = False
         self.mode, self.program = Mode.STARTPOS.value, ProgramView()
-        if self._follow_tasks:
+        if self._tasks_tuple is not None:  # following the tasks
             self._tasks.clear()
             self._tasks_changed()
         self.version += 1
@@ -236,7 +228,7 @@ class ViewModel:
     # ------------------------------------------------------------ packets, mode, program
 
     def _packet(self, event: TraceEvent) -> None:
-        direction, name = event.get("dir"), event.get("name")
+        direction, name = event.text("dir"), event.text("name")
         rest = tuple(item for item in event.fields if item[0] not in ("dir", "name"))
         self._seq += 1
         self._packets.append(PacketRow(self._seq, event.cycle, direction, name, fields_text(rest)))
@@ -251,7 +243,7 @@ class ViewModel:
             self.mode = mode.value
         program = self.program
         if message is MessageId.INSTR:
-            program = ProgramView(_integer(event, "commands"), program.cyclic)
+            program = ProgramView(event.integer("commands"), program.cyclic)
         elif message in (MessageId.ONCE, MessageId.CYCLIC):
             program = ProgramView(program.commands, message is MessageId.CYCLIC, program.paused)
         elif message in (MessageId.PAUSE, MessageId.CONTINUE):
@@ -272,36 +264,30 @@ class ViewModel:
             self._tasks_changed()
 
     def _k_create(self, event: TraceEvent) -> None:
-        if not self._follow_tasks or event.get("kind") not in ("task", "kernel_task"):
+        if event.text("kind") not in ("task", "kernel_task"):
             return
-        name = event.get("name")
-        number, priority = _integer(event, "number"), _integer(event, "priority")
+        name = event.text("name")
+        number, priority = event.integer("number"), event.integer("priority")
         self._tasks[name] = TaskRow(name, number, priority, "ready")
         self._tasks_changed()
 
     def _k_switch(self, event: TraceEvent) -> None:
-        if not self._follow_tasks:
-            return
-        before = self._tasks.get(event.get("from"))
+        before = self._tasks.get(event.text("from"))
         if before is not None and before.state == "running":
             self._set_task(before.name, "ready")
-        self._set_task(event.get("to"), "running")
+        self._set_task(event.text("to"), "running")
 
     def _k_start(self, event: TraceEvent) -> None:
-        if self._follow_tasks:
-            self._set_task(event.get("task"), "running")
+        self._set_task(event.text("task"), "running")
 
     def _k_state(self, event: TraceEvent) -> None:
-        if self._follow_tasks:
-            on = event.get("on")
-            self._set_task(event.get("subject"), event.get("state"), None if on == "none" else on)
+        on = event.text("on")
+        self._set_task(event.text("subject"), event.text("state"), None if on == "none" else on)
 
     def _k_priority(self, event: TraceEvent) -> None:
-        if not self._follow_tasks:
-            return
-        row = self._tasks.get(event.get("holder"))
+        row = self._tasks.get(event.text("holder"))
         if row is not None:
-            priority = _integer(event, "to")
+            priority = event.integer("to")
             self._tasks[row.name] = TaskRow(row.name, row.number, priority, row.state, row.waits_on)
             self._tasks_changed()
 

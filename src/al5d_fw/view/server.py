@@ -36,7 +36,7 @@ from starlette.responses import JSONResponse, Response, StreamingResponse
 from starlette.routing import BaseRoute, Route
 
 from al5d_fw.errors import Al5dError
-from al5d_fw.link.tcp import exposed_on, format_address
+from al5d_fw.link.tcp import exposed_on, format_address, listen
 from al5d_fw.view.frames import MAX_WINDOW_CYCLES, TraceFrames
 from al5d_fw.view.hub import Hub
 from al5d_fw.view.model import JsonObject, ViewState, packet_json, render
@@ -231,12 +231,7 @@ class ViewServer:
 
     def open(self) -> None:
         """Bind and listen (OSError when the address is taken or not local)."""
-        host, port = self.requested
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        listener = socket.create_server((host, port), family=family)
-        bound = listener.getsockname()
-        self._socket = listener
-        self.address = (str(bound[0]), int(bound[1]))
+        self._socket, self.address = listen(self.requested)
 
     def exposure(self) -> str | None:
         """A warning when the bound address is not a loopback one (None when it is)."""
