@@ -122,8 +122,9 @@ def _nvic_system_reset() -> NoReturn:
 class Board:
     """One emulated board. ``profile``: the wire rules; ``config``: the firmware decisions
     and its fixed-point configuration; ``trace``: an optional sink for the kernel's events;
-    ``fast_forward``: the kernel counts inert ticks in batches (the same events as stepping
-    every tick, faster). A configuration with C sources is compiled and started here
+    ``fast_forward``: the kernel counts inert ticks in batches and ends a computation no
+    event can preempt at once (the same events as stepping every tick, faster). A
+    configuration with C sources is compiled and started here
     (BuildError, ConfigError or UserCodeError if that fails), unless ``kinematics`` is
     given: kinematics of the same configuration already opened (al5d_fw.user_c.runtime
     .open_kinematics), which the board resets (power-on) and leaves open at :meth:`close`.

@@ -1,9 +1,11 @@
 """The board's one clock: virtual time in integer CPU cycles, and the one loop that moves it.
 
 As SimPy's ``Environment``: a priority queue of events and :meth:`Clock.run`, the loop that
-pops them. Nothing else moves time: ``now`` is read-only outside the loop. The kernel and the
-peripherals schedule events and handle them; the kernel, as the board's :class:`Processor`,
-also runs task code between events.
+pops them. Nothing else moves time: ``now`` is read-only outside the loop (inside it, the
+processor may end a computation no event can preempt at once, as the loop would:
+:meth:`Clock.compute_undisturbed`). The kernel and the peripherals schedule events and
+handle them; the kernel, as the board's :class:`Processor`, also runs task code between
+events.
 
 The one rule for events at the target cycle: ``run(until)`` runs every event due *before*
 ``until``; events at ``until`` itself are still pending when it returns, and ``now`` is then
@@ -228,3 +230,20 @@ class Clock:
                     return
         finally:
             self.handled += handled
+
+    def compute_undisturbed(self, cycles: int) -> bool:
+        """The processor, run by :meth:`run`, computes ``cycles`` > 0 from now: when no
+        event is due by the computation's end and it ends before the horizon, nothing can
+        preempt it. ``now`` then moves to its end at once, as the loop would have moved it
+        (True); otherwise (False, and outside :meth:`run`, where ``now`` is the horizon)
+        the loop runs the computation."""
+        end = self._now + cycles
+        if cycles <= 0 or end >= self._horizon:
+            return False
+        queue = self._queue
+        while queue and queue[0][3].cancelled:
+            heapq.heappop(queue)
+        if queue and queue[0][0] <= end:
+            return False
+        self._now = end
+        return True

@@ -172,3 +172,35 @@ def test_a_systick_masked_for_more_than_a_period_is_pending_only_once() -> None:
     assert ticks[:3] == [350_000, 400_000, 500_000]  # 100 000 .. 300 000 made one interrupt
     assert ticks[-1] == 11 * TICK and len(ticks) == 9
     assert marks == [350_000, 550_000]
+
+
+def test_short_computations_between_interrupts_end_where_stepping_ends_them() -> None:
+    """Computations no event preempts end at once when fast-forwarded (Clock
+    .compute_undisturbed); an ISR inside one, or due exactly at its end, runs first."""
+
+    def run_once(fast_forward: bool) -> tuple[list[TraceEvent], list[tuple[str, int]]]:
+        kernel, events = traced_kernel(fast_forward)
+        marks: list[tuple[str, int]] = []
+
+        def body() -> TaskBody:
+            for _ in range(30):
+                yield kernel.compute(10_000)
+                marks.append(("done", kernel.clock.now))
+            yield kernel.task_suspend(None)
+
+        def isr() -> bool:
+            marks.append(("isr", kernel.clock.now))
+            return False
+
+        kernel.create_task(body, "W", 128, 1)
+        kernel.schedule_interrupt(45_000, isr)  # inside the fifth computation
+        kernel.schedule_interrupt(120_000, isr)  # exactly at the twelfth one's end
+        kernel.start_scheduler()
+        kernel.run_until(4 * TICK)
+        return events, marks
+
+    _events, marks = in_both_modes(run_once)
+    done = [cycle for what, cycle in marks if what == "done"]
+    assert done == [10_000 * n for n in range(1, 31)]
+    assert marks[4:6] == [("isr", 45_000), ("done", 50_000)]
+    assert marks[12:14] == [("isr", 120_000), ("done", 120_000)]

@@ -181,6 +181,15 @@ class LedState(enum.Enum):
     """An unreachable pose was requested; the arm holds its last reachable pose."""
 
 
+# The members AutModeTask's rounds read, as module constants: in Python 3.11 reading a
+# member from its Enum class (Mode.AUTO) costs about fourteen times a global lookup.
+MODE_AUTO = Mode.AUTO
+FIRSTMULTI = SpeedMode.FIRSTMULTI
+FIRSTSINGLE = SpeedMode.FIRSTSINGLE
+LED_ON = LedState.ON
+LED_OFF = LedState.OFF
+
+
 @dataclass
 class SharedState:
     """Common.c's global variables; every access holds the one mutex (take, use, give).

@@ -36,17 +36,22 @@ here exactly where the firmware calls them, whatever computes them.
 from __future__ import annotations
 
 from collections.abc import Generator
+from operator import sub
 from typing import Any
 
 from al5d_fw.firmware.common import (
     CENTI,
+    FIRSTMULTI,
+    FIRSTSINGLE,
     GRIP_MAX,
     GRIP_MIN,
+    LED_OFF,
+    LED_ON,
+    MODE_AUTO,
     JointAngles,
     LedState,
     Mode,
     Pose,
-    SpeedMode,
 )
 from al5d_fw.firmware.common_h import Firmware
 from al5d_fw.firmware.kinematic import REASON_GRIP, Unreachable, check_joint_ranges
@@ -60,13 +65,9 @@ from al5d_fw.rtos.config import PORT_MAX_DELAY
 
 
 def LargestDistance(targets: tuple[int, ...], actual: tuple[int, ...]) -> int:  # noqa: N802
-    """e_max: the largest |target - actual| over the servos, PWM counts."""
-    e_max = 0
-    for target, now in zip(targets, actual, strict=True):
-        distance = abs(target - now)
-        if distance > e_max:
-            e_max = distance
-    return e_max
+    """e_max: the largest |target - actual| over the servos, PWM counts (the C loop over
+    the six servos, as one max over their distances)."""
+    return max(map(abs, map(sub, targets, actual)))
 
 
 def CommandPose(command: ProgramCommand) -> Pose:  # noqa: N802
@@ -96,14 +97,14 @@ def _StoreTargets(  # noqa: N802
     g = fw.g
     g.pwm_off_pending = False
     g.pwm_target = matches
-    g.speed_mode = SpeedMode.FIRSTMULTI if multi else SpeedMode.FIRSTSINGLE
+    g.speed_mode = FIRSTMULTI if multi else FIRSTSINGLE
     g.joints = q
     g.joint_request = q
     if pose is not None:
         g.pose = pose
     if speed is not None:
         g.speed = speed
-    g.led = LedState.ON if g.pwm_on else LedState.OFF
+    g.led = LED_ON if g.pwm_on else LED_OFF
     return LargestDistance(matches, g.pwm_actual)
 
 
@@ -134,7 +135,7 @@ def SetTargets(  # noqa: N802
 def _RunGoesOn(fw: Firmware, takeovers: int) -> bool:  # noqa: N802
     """The automatic run is still on (mutex held): mode AUTO and MAIN has not taken the arm
     over since AUTO saw ``takeovers``."""
-    return fw.g.mode is Mode.AUTO and fw.g.main_takeovers == takeovers
+    return fw.g.mode is MODE_AUTO and fw.g.main_takeovers == takeovers
 
 
 def SetAutoTargets(  # noqa: N802
@@ -283,7 +284,7 @@ def AutModeTask(fw: Firmware) -> TaskBody:  # noqa: N802
             mode, paused, program, cyclic = g.mode, g.paused, g.program, g.cyclic
             previous_q0, takeovers = g.joints.q0, g.main_takeovers
             yield fw.xMutex.give()
-            if mode is not Mode.AUTO:
+            if mode is not MODE_AUTO:
                 break
             if (yield fw.SemaphoreStartAut.take(0)):
                 index = 0

@@ -112,7 +112,7 @@ def c_div(a: int | IntArray, b: int | IntArray) -> int | Int64Array:
 
     Raises ZeroDivisionError for a zero divisor (undefined in C), in the array form too.
     """
-    if is_array(a) or is_array(b):
+    if not (type(a) is int and type(b) is int) and (is_array(a) or is_array(b)):
         import numpy as np
 
         a64 = _as_int64(np.asarray(a))

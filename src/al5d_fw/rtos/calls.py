@@ -38,34 +38,60 @@ KernelGen = Generator[Signal, None, Any]
 
 
 class KernelCall:
-    """One API call yielded by a task body: ``name`` for messages, ``gen`` the kernel code.
+    """One API call yielded by a task body; ``name`` for messages.
 
-    Calls without ``gen`` have kernel code the dispatcher runs itself: with ``cycles`` the
-    running task computes that long (Kernel.compute); with ``yields`` the code is
-    portYIELD_WITHIN_API only (vTaskDelay(0)); otherwise the call is done at once: its
-    kernel code ran when the call was made (the body yields it at once, so nothing runs in
-    between) and ``result`` is its return value. Those last two hold no state of their
-    own: one object serves every call with that outcome.
+    What its kernel code is depends on the exact class, which run_user_code, the
+    dispatcher, tests first (its hottest test): :class:`CodeCall` has a generator of its
+    own; the dispatcher runs the others' code itself.
     """
 
-    __slots__ = ("cycles", "gen", "name", "result", "yields")
+    __slots__ = ("name",)
 
-    def __init__(
-        self,
-        name: str,
-        gen: KernelGen | None = None,
-        result: Any = None,
-        yields: bool = False,
-        cycles: int | None = None,
-    ) -> None:
+    def __init__(self, name: str) -> None:
         self.name = name
-        self.gen = gen
-        self.result = result
-        self.yields = yields
-        self.cycles = cycles
 
     def __repr__(self) -> str:
-        return f"KernelCall({self.name})"
+        return f"{type(self).__name__}({self.name})"
+
+
+class CodeCall(KernelCall):
+    """A call with kernel code of its own: ``gen``, which returns the call's result."""
+
+    __slots__ = ("gen",)
+
+    def __init__(self, name: str, gen: KernelGen) -> None:
+        super().__init__(name)
+        self.gen = gen
+
+
+class DoneCall(KernelCall):
+    """A call done when made: its kernel code ran when the call was made (the body yields
+    it at once, so nothing runs in between); ``result`` is its return value. It holds no
+    state of its own: one object serves every call with that outcome."""
+
+    __slots__ = ("result",)
+
+    def __init__(self, name: str, result: object) -> None:
+        super().__init__(name)
+        self.result = result
+
+
+class ComputeCall(KernelCall):
+    """Kernel.compute: the running task computes ``cycles`` CPU cycles (interrupts may
+    preempt it). One object serves every computation of that length."""
+
+    __slots__ = ("cycles",)
+
+    def __init__(self, cycles: int) -> None:
+        super().__init__("compute")
+        self.cycles = cycles
+
+
+class YieldCall(KernelCall):
+    """A call whose kernel code is portYIELD_WITHIN_API only (vTaskDelay(0)); one object
+    serves every such call."""
+
+    __slots__ = ()
 
 
 TaskBody = Generator[KernelCall, Any, None]

@@ -38,10 +38,14 @@ from al5d_fw.clock import Clock, Event
 from al5d_fw.rtos.calls import (
     CONSUME,
     SWITCHED,
+    CodeCall,
+    ComputeCall,
+    DoneCall,
     KernelAssertError,
     KernelCall,
     KernelGen,
     SchedulerNotRunningError,
+    YieldCall,
 )
 from al5d_fw.rtos.config import FreeRTOSConfig
 from al5d_fw.rtos.heap import Heap
@@ -71,10 +75,10 @@ InterruptHandler = Callable[[], bool]
 
 
 @functools.lru_cache(maxsize=256, typed=True)
-def _compute_call(cycles: int) -> KernelCall:
+def _compute_call(cycles: int) -> ComputeCall:
     """The call of compute(cycles): it holds no state, so one object serves them all (the
     firmware computes a few fixed durations)."""
-    return KernelCall("compute", cycles=cycles)  # run_user_code runs _consume_gen's code
+    return ComputeCall(cycles)  # run_user_code runs _consume_gen's code
 
 
 class Kernel(TaskKernel):
@@ -97,11 +101,12 @@ class Kernel(TaskKernel):
         scheduler starts (a board programs its SysTick there); ``observer``: the trace hooks
         a run-time monitor implements (rtos.observer); ``strict``: also raise the
         configASSERT errors of later kernels that V7.6.0 does not have (docs/rtos.md, "As
-        built (7.6.0) vs strict")."""
-        super().__init__(config, clock, heap, trace, stack_profile, observer, strict=strict)
+        built (7.6.0) vs strict"); ``fast_forward``: take the shortcuts that leave the
+        events as stepping makes them (inert SysTicks counted in batches, a computation no
+        event can preempt ended at once: Clock.compute_undisturbed)."""
+        super().__init__(config, clock, heap, trace, stack_profile, observer, strict, fast_forward)
         self._setup_timer_interrupt = setup_timer_interrupt
         self.timers = TimerService(self)
-        self.fast_forward = fast_forward
         self.critical_nesting = 0
         self.pendsv_pending = False
         self._tail_chaining = False
@@ -171,13 +176,15 @@ class Kernel(TaskKernel):
 
     def run_call(self, call: KernelCall) -> object:
         """Run a kernel call from start-up code (before the scheduler, or in no task)."""
-        if call.gen is not None:
+        if isinstance(call, CodeCall):
             return self.run_now(call.gen)
-        if call.cycles is not None:
+        if isinstance(call, ComputeCall):
             return self.run_now(self._consume_gen(call.cycles))
-        if call.yields:  # portYIELD_WITHIN_API only (see KernelCall)
+        if isinstance(call, YieldCall):
             return self.run_now(self._yield_gen())
-        return call.result
+        if isinstance(call, DoneCall):
+            return call.result
+        raise self.misuse(call.name, "not a kernel call")
 
     # ------------------------------------------------------- scheduler start
 
@@ -273,7 +280,7 @@ class Kernel(TaskKernel):
         """taskEXIT_CRITICAL: held-back interrupts (and their switches) run now."""
         if not self.critical_nesting:
             raise self.misuse("taskEXIT_CRITICAL", "not in a critical section")
-        return KernelCall("taskEXIT_CRITICAL", self._exit_critical_gen())
+        return CodeCall("taskEXIT_CRITICAL", self._exit_critical_gen())
 
     def _exit_critical_gen(self) -> KernelGen:
         self.critical_nesting -= 1
@@ -350,8 +357,11 @@ class Kernel(TaskKernel):
         """Run pxCurrentTCB's zero-time code until the running task consumes time: the cycle
         its computation ends, or None while it waits (the idle task).
 
-        The code runs at one cycle, ``now``: the zero-time budget's count (count_step) starts
-        again here when ``now`` is a new cycle, and run_user_code only counts its calls."""
+        The code runs from ``now``: the zero-time budget's count (count_step) starts again
+        here when ``now`` is a new cycle, and run_user_code only counts its calls. It runs
+        at that one cycle, except for computations nothing can preempt: run_user_code lets
+        the clock move to their end at once (Clock.compute_undisturbed), and starts a new
+        count there."""
         if now != self._steps_cycle:
             self._steps_cycle = now
             self._steps = 0
@@ -370,7 +380,7 @@ class Kernel(TaskKernel):
                 raise
             if signal is CONSUME:
                 remaining = tcb.remaining_cycles
-                return None if remaining is None else now + remaining
+                return None if remaining is None else self.clock.now + remaining
 
     def run_until(self, cycle: int) -> None:
         """Run until the clock reaches ``cycle``; events at ``cycle`` itself have not run.

@@ -20,7 +20,7 @@ from collections import deque
 from collections.abc import Generator
 from typing import TYPE_CHECKING
 
-from al5d_fw.rtos.calls import SWITCHED, KernelCall, Signal
+from al5d_fw.rtos.calls import SWITCHED, CodeCall, DoneCall, KernelCall, Signal
 from al5d_fw.rtos.config import PORT_MAX_DELAY, QUEUE_STRUCT_SIZE
 from al5d_fw.rtos.list import XList
 from al5d_fw.rtos.tcb import TCB
@@ -59,9 +59,9 @@ MUTEX = QueueType.MUTEX
 SEND_TO_BACK = CopyPosition.SEND_TO_BACK
 OVERWRITE = CopyPosition.OVERWRITE
 
-GIVE_PASSED = KernelCall("xSemaphoreGive", result=PD_PASS)
-TAKE_PASSED = KernelCall("xSemaphoreTake", result=PD_PASS)
-TAKE_FAILED = KernelCall("xSemaphoreTake", result=ERR_QUEUE_EMPTY)
+GIVE_PASSED = DoneCall("xSemaphoreGive", PD_PASS)
+TAKE_PASSED = DoneCall("xSemaphoreTake", PD_PASS)
+TAKE_FAILED = DoneCall("xSemaphoreTake", ERR_QUEUE_EMPTY)
 """Semaphore calls done when made (see KernelCall): one object for each outcome."""
 
 Item = bytes | tuple[object, ...] | None
@@ -217,16 +217,18 @@ class Queue:
             # Done at once (no trace to report to): generic_send's first round, which finds
             # room and no task to wake, so it neither blocks nor yields. Not when this call
             # is the one over the zero-time budget: run_user_code stops before running it.
-            if self.queue_type is MUTEX:
-                self.copy_data_to_queue(None, SEND_TO_BACK)
-            else:  # prvCopyDataToQueue of a semaphore only counts
-                self.messages_waiting += 1
+            if self.queue_type is MUTEX:  # copy_data_to_queue's mutex give, written out
+                # vTaskPriorityDisinherit does nothing unless the holder inherited
+                if holder is not None and holder.priority != holder.base_priority:
+                    kernel.priority_disinherit(holder)
+                self.mutex_holder = None
+            self.messages_waiting += 1  # prvCopyDataToQueue (a semaphore's only counts)
             return GIVE_PASSED
         # _send_call written out (the hottest give path); no data: what _encode returns.
         stored = None if not self.item_size else self._encode("xSemaphoreGive", None)
         gen = self.generic_send(stored, 0, SEND_TO_BACK)
         if kernel.trace is None:
-            return KernelCall("xSemaphoreGive", gen)
+            return CodeCall("xSemaphoreGive", gen)
         return kernel.traced_call("xSemaphoreGive", self.name, gen)
 
     def _send_call(self, call: str, item: Item, timeout: int, position: CopyPosition) -> KernelCall:
@@ -237,7 +239,7 @@ class Queue:
         stored = None if item is None and not self.item_size else self._encode(call, item)
         gen = self.generic_send(stored, timeout, position)
         if kernel.trace is None:
-            return KernelCall(call, gen)
+            return CodeCall(call, gen)
         return kernel.traced_call(call, self.name, gen)
 
     def generic_send(
@@ -316,7 +318,7 @@ class Queue:
                 return TAKE_FAILED
         gen = self.generic_receive(None, timeout, False)
         if kernel.trace is None:
-            return KernelCall("xSemaphoreTake", gen)
+            return CodeCall("xSemaphoreTake", gen)
         return kernel.traced_call("xSemaphoreTake", self.name, gen)
 
     def _receive_call(self, call: str, timeout: int, peek: bool) -> KernelCall:

@@ -15,11 +15,15 @@ from al5d_fw.clock import Clock
 from al5d_fw.rtos.calls import (
     CONSUME,
     SWITCHED,
+    CodeCall,
+    ComputeCall,
+    DoneCall,
     KernelAssertError,
     KernelCall,
     KernelGen,
     Signal,
     TaskBody,
+    YieldCall,
     ZeroTimeLoopError,
 )
 from al5d_fw.rtos.config import (
@@ -44,7 +48,7 @@ ZERO_TIME_BUDGET = 100_000
 The firmware's busiest cycle in the golden scenarios makes fewer than 60; a semaphore
 ping-pong of 10 000 rounds at one cycle makes 40 000.
 """
-DELAY_ZERO = KernelCall("vTaskDelay", yields=True)
+DELAY_ZERO = YieldCall("vTaskDelay")
 """vTaskDelay(0): portYIELD_WITHIN_API only (one object for every such call)."""
 TimeOut = tuple[int, int]
 """xTIME_OUT: (xOverflowCount, xTimeOnEntering)."""
@@ -75,9 +79,11 @@ class TaskKernel:
         stack_profile: Mapping[str, int] | None = None,
         observer: KernelObserver = NO_OBSERVER,
         strict: bool = False,
+        fast_forward: bool = True,
     ) -> None:
         self.config = config
         self.strict = strict  # also the configASSERTs of later kernels (docs/rtos.md)
+        self.fast_forward = fast_forward  # shortcuts with the events of stepping (Kernel)
         self.observer = observer
         self.stack_profile: Mapping[str, int] = stack_profile or {}
         self.clock = clock if clock is not None else Clock()
@@ -132,8 +138,8 @@ class TaskKernel:
     def traced_call(self, call: str, target: str, gen: Generator[Signal, None, Any]) -> KernelCall:
         """A KernelCall on object ``target`` that reports its result when traced."""
         if self.trace is None:
-            return KernelCall(call, gen)
-        return KernelCall(call, self._report_result(call, target, gen))
+            return CodeCall(call, gen)
+        return CodeCall(call, self._report_result(call, target, gen))
 
     def _report_result(
         self, call: str, target: str, gen: Generator[Signal, None, Any]
@@ -532,7 +538,7 @@ class TaskKernel:
     def resume_all(self) -> KernelCall:
         """xTaskResumeAll for a task body: returns True if it already yielded."""
         self.require_task_context("xTaskResumeAll")
-        return KernelCall("xTaskResumeAll", self.resume_all_gen())
+        return CodeCall("xTaskResumeAll", self.resume_all_gen())
 
     # ------------------------------------------------------------- the heap
 
@@ -644,7 +650,7 @@ class TaskKernel:
     ) -> KernelCall:
         """xTaskCreate from a running task (it may switch to the new task)."""
         self.require_task_context("xTaskCreate")
-        return KernelCall("xTaskCreate", self.create_task_gen(body, name, stack_words, priority))
+        return CodeCall("xTaskCreate", self.create_task_gen(body, name, stack_words, priority))
 
     def _task_main(self, tcb: TCB, body_factory: Callable[[], TaskBody] | None) -> KernelGen:
         """Run a task body: each yielded KernelCall runs here, its result goes back in."""
@@ -671,32 +677,39 @@ class TaskKernel:
                 call = body.send(value)
             except StopIteration:
                 break
-            if type(call) is not KernelCall:
-                raise KernelAssertError(
-                    f"task {tcb.name!r}: yielded {call!r}, which is not a kernel call"
-                )
             # count_step written out (once per kernel call: the hottest path there is); user
             # code runs inside Kernel.resume, at one cycle, which starts the count of a new one
             steps = self._steps + 1
             self._steps = steps
             if steps > self.zero_time_budget:
                 raise self.zero_time_error()
-            try:
-                gen = call.gen
-                if gen is not None:
-                    value = yield from gen
-                elif call.cycles is not None:  # compute: Kernel._consume_gen written out
-                    current = self.current
-                    assert current is not None, "no current task"
-                    current.remaining_cycles = call.cycles
-                    while current.remaining_cycles != 0:
-                        yield CONSUME
-                    value = None
-                else:  # done when made, or portYIELD_WITHIN_API only (see KernelCall)
+            try:  # the call's kind by its exact class, the most frequent first
+                if type(call) is DoneCall:
                     value = call.result
-                    if call.yields and self.yield_within_api():
+                elif type(call) is CodeCall:
+                    value = yield from call.gen
+                elif type(call) is ComputeCall:
+                    if self.fast_forward and self.clock.compute_undisturbed(call.cycles):
+                        self._steps_cycle = self.clock.now  # a new cycle: a new count
+                        self._steps = 0
+                    else:  # Kernel._consume_gen written out
+                        current = self.current
+                        assert current is not None, "no current task"
+                        current.remaining_cycles = call.cycles
+                        while current.remaining_cycles != 0:
+                            yield CONSUME
+                    value = None
+                elif type(call) is YieldCall:
+                    value = None
+                    if self.yield_within_api():
                         yield SWITCHED
+                else:
+                    raise KernelAssertError(
+                        f"task {tcb.name!r}: yielded {call!r}, which is not a kernel call"
+                    )
             except (KernelAssertError, ZeroTimeLoopError) as error:
+                if not isinstance(call, KernelCall):
+                    raise
                 text = str(error).removeprefix(f"task {tcb.name!r}: ")
                 raise type(error)(f"task {tcb.name!r}: {call.name}: {text}") from None
         if body_factory is not None:
@@ -720,7 +733,7 @@ class TaskKernel:
         if ticks == 0:  # only portYIELD_WITHIN_API: the dispatcher runs it, no generator
             return DELAY_ZERO
         self._check_ticks("vTaskDelay", "delay", ticks)
-        return KernelCall("vTaskDelay", self._delay_gen(ticks))
+        return CodeCall("vTaskDelay", self._delay_gen(ticks))
 
     def _delay_gen(self, ticks: int) -> KernelGen:
         """vTaskDelay of ``ticks`` > 0 (a delay of 0 is :data:`DELAY_ZERO`)."""
@@ -742,7 +755,7 @@ class TaskKernel:
         """
         self.require_task_context("vTaskDelayUntil")
         self._check_ticks("vTaskDelayUntil", "increment", increment)
-        return KernelCall("vTaskDelayUntil", self._delay_until_gen(previous_wake_time, increment))
+        return CodeCall("vTaskDelayUntil", self._delay_until_gen(previous_wake_time, increment))
 
     def _delay_until_gen(self, previous: int, increment: int) -> Generator[Signal, None, int]:
         self.require_blocking_context("vTaskDelayUntil")
@@ -766,12 +779,12 @@ class TaskKernel:
     def task_yield(self) -> KernelCall:
         """taskYIELD."""
         self.require_task_context("taskYIELD")
-        return KernelCall("taskYIELD", self._yield_gen())
+        return CodeCall("taskYIELD", self._yield_gen())
 
     def task_suspend(self, task: TCB | None = None) -> KernelCall:
         """vTaskSuspend(task or NULL for self)."""
         self.require_task_context("vTaskSuspend")
-        return KernelCall("vTaskSuspend", self._suspend_gen(task))
+        return CodeCall("vTaskSuspend", self._suspend_gen(task))
 
     def _suspend_gen(self, task: TCB | None) -> KernelGen:
         tcb = self.handle(task)
@@ -807,7 +820,7 @@ class TaskKernel:
     def task_resume(self, task: TCB) -> KernelCall:
         """vTaskResume: yields when the resumed priority >= the caller's (7.6.0)."""
         self.require_task_context("vTaskResume")
-        return KernelCall("vTaskResume", self._resume_gen(task))
+        return CodeCall("vTaskResume", self._resume_gen(task))
 
     def _resume_gen(self, tcb: TCB) -> KernelGen:
         if tcb is not self.current and self.task_is_suspended(tcb):
@@ -837,7 +850,7 @@ class TaskKernel:
         """vTaskPrioritySet (7.6.0 yield rules; the base priority under inheritance)."""
         self.require_task_context("vTaskPrioritySet")
         self._check_priority("vTaskPrioritySet", priority)
-        return KernelCall("vTaskPrioritySet", self._priority_set_gen(task, priority))
+        return CodeCall("vTaskPrioritySet", self._priority_set_gen(task, priority))
 
     def _priority_set_gen(self, task: TCB | None, new_priority: int) -> KernelGen:
         tcb = self.handle(task)
@@ -864,7 +877,7 @@ class TaskKernel:
     def task_delete(self, task: TCB | None = None) -> KernelCall:
         """vTaskDelete: 'D' until the idle task frees its TCB and stack."""
         self.require_task_context("vTaskDelete")
-        return KernelCall("vTaskDelete", self._delete_gen(task))
+        return CodeCall("vTaskDelete", self._delete_gen(task))
 
     def _delete_gen(self, task: TCB | None) -> KernelGen:
         tcb = self.handle(task)
@@ -977,7 +990,7 @@ class TaskKernel:
     def task_list(self) -> KernelCall:
         """vTaskList: returns the exact text (empty if its buffer cannot be allocated)."""
         self.require_task_context("vTaskList")
-        return KernelCall("vTaskList", self._task_list_gen())
+        return CodeCall("vTaskList", self._task_list_gen())
 
     def _task_list_gen(self) -> Generator[Signal, None, str]:
         size = self.current_number_of_tasks * TASK_STATUS_SIZE
