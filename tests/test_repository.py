@@ -28,6 +28,67 @@ def test_readme_opens_with_setup_and_test_commands() -> None:
     assert 'pip install -e ".[dev]"' in test_cmd and "pytest" in test_cmd
 
 
+SHELL_BLOCK = re.compile(r"^( *)```sh\n(.*?)^\1```", flags=re.DOTALL | re.MULTILINE)
+ACTIVATION = re.compile(r"(?:source|\.) \.venv/bin/activate(?:\s|$)")
+BARE_COMMAND = re.compile(r"(?:^|&&|\|\||[;|&(])\s*al5d-fw(?:\s|$)")
+"""``al5d-fw`` where a command starts: a line, or after ``&&``, ``||``, ``;``, ``|``, ``&``."""
+
+
+def shell_lines(text: str) -> list[tuple[int, str]]:
+    """Each line of the ``sh`` blocks of a Markdown text (indented ones in lists too), with
+    its offset in the text, its comment (`` # ...``) dropped."""
+    lines = []
+    for block in SHELL_BLOCK.finditer(text):
+        offset = block.start(2)
+        for line in block.group(2).splitlines(keepends=True):
+            lines.append((offset, re.split(r"(?:^|\s)#", line, maxsplit=1)[0].strip()))
+            offset += len(line)
+    return lines
+
+
+def bare_commands_before_activation(text: str) -> list[str]:
+    """The shell lines that run a bare ``al5d-fw`` (``command not found`` without the
+    virtual environment on PATH) before a line that activates it (``source
+    .venv/bin/activate``)."""
+    lines = shell_lines(text)
+    activated = next((at for at, line in lines if ACTIVATION.match(line)), len(text))
+    return [line for at, line in lines if at < activated and BARE_COMMAND.search(line)]
+
+
+def test_the_bare_command_check_sees_what_a_new_shell_would_not_find() -> None:
+    text = (
+        "Set up:\n\n```sh\npython3 -m venv .venv && .venv/bin/pip install -e .\n```\n\n"
+        "- a list item:\n\n  ```sh\n  al5d-fw run   # in a list\n  ```\n\n"
+        "```sh\n.venv/bin/al5d-fw run && al5d-fw diff A B\nmake  # al5d-fw in a comment\n"
+        "```\n\n```sh\nsource .venv/bin/activate\nal5d-fw run\n```\n"
+    )
+    assert bare_commands_before_activation(text) == [
+        "al5d-fw run",
+        ".venv/bin/al5d-fw run && al5d-fw diff A B",
+    ]
+    assert bare_commands_before_activation(text.replace("source .venv", ". .venv")) == [
+        "al5d-fw run",
+        ".venv/bin/al5d-fw run && al5d-fw diff A B",
+    ]
+    assert bare_commands_before_activation(text.replace("source .venv/bin/activate", "")) == [
+        "al5d-fw run",
+        ".venv/bin/al5d-fw run && al5d-fw diff A B",
+        "al5d-fw run",
+    ]
+
+
+def test_readme_commands_work_verbatim_after_the_quick_start() -> None:
+    """Followed from the top in a new shell: a bare ``al5d-fw`` only once the README has
+    said to activate the environment, and that after the two set-up commands."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert bare_commands_before_activation(text) == []
+    lines = shell_lines(text)
+    activation = [at for at, line in lines if ACTIVATION.match(line)]
+    assert activation, "the README never says to activate .venv, yet uses a bare al5d-fw"
+    setup_end = text.index(readme_commands()[1])
+    assert activation[0] > setup_end
+
+
 def test_ci_runs_exactly_the_readme_test_command() -> None:
     ci_lines = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
     assert readme_commands()[1] in ci_lines

@@ -6,8 +6,12 @@ import argparse
 import os
 import sys
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from al5d_fw import __version__
+
+if TYPE_CHECKING:
+    from al5d_fw.link.server import ServeOptions
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -299,54 +303,27 @@ def _address(text: str) -> tuple[str, int]:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
-def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def _speed(text: str) -> float:
+    """A ``--speed FACTOR`` option (virtual seconds per wall second, > 0)."""
+    from al5d_fw.link.command import parse_speed
+
+    try:
+        return parse_speed(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _add_serve_arguments(p: argparse.ArgumentParser, link_help: str) -> None:
+    """serve's options (endpoints, pacing, outputs, the view, the configuration): serve's
+    and launch's."""
     from pathlib import Path
 
     from al5d_fw.user_c.options import add_c_arguments
 
-    def speed(text: str) -> float:
-        from al5d_fw.link.command import parse_speed
-
-        try:
-            return parse_speed(text)
-        except ValueError as error:
-            raise argparse.ArgumentTypeError(str(error)) from None
-
-    def serve(args: argparse.Namespace) -> int:
-        import dataclasses
-
-        from al5d_fw.firmware.common_h import DEFAULT_CONFIG
-        from al5d_fw.link.command import run_serve
-        from al5d_fw.link.server import ServeOptions
-        from al5d_fw.user_c.options import math_from_args
-
-        math = math_from_args(args, DEFAULT_CONFIG.math)
-
-        others = args.tcp is not None or args.rfc2217 is not None or args.port is not None
-        options = ServeOptions(
-            pty=args.pty or args.link is not None or not others,
-            link=args.link,
-            tcp=args.tcp,
-            rfc2217=args.rfc2217,
-            port=args.port,
-            speed=args.speed,
-            trace=args.trace,
-            verbose=args.verbose,
-            record=args.record,
-            config=dataclasses.replace(DEFAULT_CONFIG, math=math),
-            view=args.view,
-        )
-        return run_serve(options)
-
-    p = sub.add_parser(
-        "serve",
-        help="the board live as a serial device (pty, TCP, RFC 2217, a serial port); "
-        "see docs/serve.md",
-    )
     p.add_argument(
         "--pty", action="store_true", help="make a pty (the default when no other endpoint)"
     )
-    p.add_argument("--link", type=Path, metavar="PATH", help="symlink to the pty, removed on exit")
+    p.add_argument("--link", type=Path, metavar="PATH", help=link_help)
     p.add_argument("--tcp", type=_address, metavar="[HOST:]PORT", help="raw TCP server")
     p.add_argument("--rfc2217", type=_address, metavar="[HOST:]PORT", help="RFC 2217 server")
     p.add_argument(
@@ -354,7 +331,7 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     p.add_argument(
         "--speed",
-        type=speed,
+        type=_speed,
         default=1.0,
         metavar="FACTOR",
         help="virtual seconds per wall second (default 1.0)",
@@ -374,7 +351,108 @@ def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="serve a live view of the arm in the browser (needs al5d-fw[view]; docs/viewing.md)",
     )
     add_c_arguments(p)
+
+
+def _serve_options(args: argparse.Namespace) -> ServeOptions:
+    """The ServeOptions of :func:`_add_serve_arguments`' arguments."""
+    import dataclasses
+
+    from al5d_fw.firmware.common_h import DEFAULT_CONFIG
+    from al5d_fw.link.server import ServeOptions
+    from al5d_fw.user_c.options import math_from_args
+
+    math = math_from_args(args, DEFAULT_CONFIG.math)
+    others = args.tcp is not None or args.rfc2217 is not None or args.port is not None
+    return ServeOptions(
+        pty=args.pty or args.link is not None or not others,
+        link=args.link,
+        tcp=args.tcp,
+        rfc2217=args.rfc2217,
+        port=args.port,
+        speed=args.speed,
+        trace=args.trace,
+        verbose=args.verbose,
+        record=args.record,
+        config=dataclasses.replace(DEFAULT_CONFIG, math=math),
+        view=args.view,
+    )
+
+
+def _add_serve(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    def serve(args: argparse.Namespace) -> int:
+        from al5d_fw.link.command import run_serve
+
+        return run_serve(_serve_options(args))
+
+    p = sub.add_parser(
+        "serve",
+        help="the board live as a serial device (pty, TCP, RFC 2217, a serial port); "
+        "see docs/serve.md",
+    )
+    _add_serve_arguments(
+        p,
+        "symlink to the pty, removed on exit (an old link to a pty or to nothing is "
+        "replaced; anything else is refused)",
+    )
     p.set_defaults(handler=serve)
+
+
+def _add_shim(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    def shim(args: argparse.Namespace) -> int:
+        from al5d_fw.link.shim import library_path
+
+        if not args.path:
+            print("al5d-fw shim: nothing to do (use --path)", file=sys.stderr)
+            return 2
+
+        def progress(text: str) -> None:
+            print(f"al5d-fw shim: {text}", file=sys.stderr, flush=True)
+
+        print(library_path(args.cc, log=progress))
+        return 0
+
+    p = sub.add_parser(
+        "shim",
+        help="the LD_PRELOAD library that gives serve's pty modem lines (Mono); Linux only; "
+        "see docs/serve.md",
+    )
+    p.add_argument(
+        "--path", action="store_true", help="print the library's path (built on first use)"
+    )
+    p.add_argument(
+        "--cc", metavar="CC", help="C compiler command (default $CC, else gcc or cc on PATH)"
+    )
+    p.set_defaults(handler=shim)
+
+
+def _add_launch(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    def launch(args: argparse.Namespace) -> int:
+        from al5d_fw.link.shim import check_platform, run_launch
+
+        if args.program[:1] != ["--"] or len(args.program) < 2:
+            p.error("expected -- PROGRAM [ARGS...] after the serve options")
+        check_platform()
+        return run_launch(_serve_options(args), args.program[1:], cc=args.cc)
+
+    p = sub.add_parser(
+        "launch",
+        usage="%(prog)s [serve options] -- PROGRAM [ARGS...]",
+        help="run a program with the modem-line library preloaded, beside serve (Mono on "
+        "Linux); see docs/serve.md",
+        epilog="serve starts with a pty (or, given the --link of a running serve, launch "
+        "attaches to it) and stops when PROGRAM exits; the exit status is PROGRAM's. "
+        "Linux only.",
+    )
+    _add_serve_arguments(
+        p, "symlink to the pty, removed on exit; a running serve's link: attach to it"
+    )
+    p.add_argument(
+        "program",
+        nargs=argparse.REMAINDER,
+        metavar="-- PROGRAM [ARGS...]",
+        help="after --: the program to run and its arguments (the port is in $AL5D_FW_PORT)",
+    )
+    p.set_defaults(handler=launch)
 
 
 def _add_view(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -451,7 +529,15 @@ def _add_play(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         if args.passes is not None and not args.cyclic:
             print("al5d-fw play: --passes needs --cyclic", file=sys.stderr)
             return 2
-        return run_play(args.url, args.program, args.cyclic, args.passes, args.speed, args.timeout)
+        return run_play(
+            args.url,
+            args.program,
+            args.cyclic,
+            args.passes,
+            args.speed,
+            args.timeout,
+            power_on=args.power_on,
+        )
 
     p = sub.add_parser(
         "play", help="upload a program file, start it and follow it to the end; see docs/client.md"
@@ -468,6 +554,12 @@ def _add_play(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="the server's pacing, virtual s per wall s (default 1.0; a real board: 1.0)",
     )
     p.add_argument("--timeout", type=positive, default=2.0, help="reply timeout, s (default 2)")
+    p.add_argument(
+        "--power-on",
+        action="store_true",
+        help="send PWMON first and wait for its replies (the servo outputs on; without it, "
+        "a warning: the board cannot be asked whether they are on)",
+    )
     p.set_defaults(handler=play)
 
 
@@ -575,6 +667,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_bless(sub)
     _add_serve(sub)
+    _add_shim(sub)
+    _add_launch(sub)
     _add_view(sub)
     _add_client(sub)
     _add_play(sub)

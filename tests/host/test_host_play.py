@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -25,7 +26,8 @@ from al5d_fw.host.play import (
 )
 from al5d_fw.host.program_file import parse_program
 from al5d_fw.link.server import ServeOptions, Server
-from al5d_fw.protocol import Angles, Command, Logger, MessageId
+from al5d_fw.protocol import Angles, Command, Logger, MessageId, frame
+from al5d_fw.trace import TraceReader
 
 PROGRAM = parse_program(
     "250,0,100,0,0,22,60,100\n"
@@ -184,11 +186,75 @@ def test_play_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 
     program = _write(tmp_path, "250,0,150,0,0,22,100,0\n304,0,215,0,0,22,100,0\n")
     with quiet(_live(4.0)) as server:
-        status = main(["play", tcp_url(started(server)), str(program), "--speed", "4"])
+        url = tcp_url(started(server))
+        status = main(["play", url, str(program), "--speed", "4", "--power-on"])
     out, err = capsys.readouterr()
     assert status == 0
     assert out == "done: 1 passes, 2 commands, 0 LOGGER\n"
     assert "2/2" in err and "warning" not in err
+
+
+def _enables(trace: Path) -> list[str]:
+    """The servo output enables of a trace, in order (``0x00`` off, ``0x7E`` all six on)."""
+    with TraceReader(trace) as reader:
+        return [event.text("mask") for event in reader if event.kind == "pwm_enable"]
+
+
+@pytest.mark.parametrize("power_on", [False, True], ids=["outputs-off", "power-on"])
+def test_play_on_a_fresh_board_warns_unless_told_to_power_on(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], power_on: bool
+) -> None:
+    """A board starts with its servo outputs off and no message reports them: play without
+    --power-on says it cannot tell (the run goes on with the outputs off, as the trace
+    shows); with --power-on it sends PWMON first, and the outputs are on for the run."""
+    from al5d_fw.cli import main
+    from al5d_fw.host.play import OUTPUTS_UNKNOWN
+
+    program = _write(tmp_path, "250,0,150,0,0,22,100,0\n304,0,215,0,0,22,100,0\n")
+    trace = tmp_path / "live.trace"
+    options = ServeOptions(pty=False, tcp=("127.0.0.1", 0), speed=4.0, trace=trace)
+    extra = ["--power-on"] if power_on else []
+    with quiet(options) as server:
+        url = tcp_url(started(server))
+        status = main(["play", url, str(program), "--speed", "4", *extra])
+        with Client(url, timeout=5.0) as client:
+            assert auto_waits(client)  # the run is over
+    out, err = capsys.readouterr()
+    assert status == 0
+    assert out == "done: 1 passes, 2 commands, 0 LOGGER\n"
+    warnings = [line for line in err.splitlines() if "warning: " in line]
+    if power_on:
+        assert warnings == []
+        assert _enables(trace) == ["0x00", "0x7E"]
+    else:
+        assert warnings == [f"warning: {OUTPUTS_UNKNOWN}"]
+        assert _enables(trace) == ["0x00"]  # the program ran with the outputs off
+    with TraceReader(trace) as reader:  # the program ran: its targets moved the servos
+        assert sum(event.kind == "pwm" for event in reader) > 20
+
+
+def test_power_on_waits_for_the_replies_before_the_program(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A line that never answers: play sends PWMON, waits for XYZABG and ANGLES, and stops
+    with a one-line timeout before it sends anything else."""
+    from al5d_fw.cli import main
+
+    program = _write(tmp_path, "250,0,150,0,0,22,100,0\n")
+    with socket.create_server(("127.0.0.1", 0)) as mute:
+        url = f"socket://127.0.0.1:{mute.getsockname()[1]}"
+        status = main(["play", url, str(program), "--power-on", "--timeout", "0.3"])
+        connection, _ = mute.accept()
+        with connection:
+            connection.settimeout(1.0)
+            received = connection.recv(1024)
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert err == (
+        "al5d-fw play: PWMON: no XYZABG then ANGLES or LOGGER from the board within 0.3 s "
+        "(received nothing)\n"
+    )
+    assert received == frame(Command(MessageId.PWMON))
 
 
 def test_play_waits_for_the_board_when_the_speed_is_wrong(
@@ -201,7 +267,7 @@ def test_play_waits_for_the_board_when_the_speed_is_wrong(
     program = _write(tmp_path, "250,0,150,0,0,22,50,300\n304,0,215,0,0,22,50,300\n")
     with quiet(_live(2.0)) as server:
         url = tcp_url(started(server))
-        status = main(["play", url, str(program), "--speed", "8"])
+        status = main(["play", url, str(program), "--speed", "8", "--power-on"])
         with Client(url, timeout=5.0) as client:
             assert auto_waits(client)  # the run is over when play says done
     out, err = capsys.readouterr()

@@ -73,7 +73,7 @@ def test_a_stale_link_is_replaced_and_a_file_is_refused(tmp_path: Path) -> None:
         assert os.readlink(link) == served.server.pty_path
     taken = tmp_path / "file"
     taken.write_text("keep me")
-    with pytest.raises(ServeError, match="not a symlink"):
+    with pytest.raises(ServeError, match="exists and is a file: serve replaces only an old link"):
         Server(_pty(link=taken)).start()
     assert taken.read_text() == "keep me"
 

@@ -5,6 +5,7 @@ pyserial's port manager cannot parse."""
 from __future__ import annotations
 
 import random
+import re
 import socket
 
 import pytest
@@ -80,14 +81,48 @@ def test_client_line_settings_warn_once_each() -> None:
             port.parity = "O"
             port.stopbits = 2
             wait_until(lambda: len(served.line_warnings()) == 2, "the 7O2 warning")
-        with open_client(url, baudrate=9600) as port:
+            port.baudrate = 9600
+            port.bytesize = 8
+            port.parity = "N"
+            port.stopbits = 1
             assert request(port, Command(MessageId.QFREEHEAP), MessageId.FREEHEAP)
         with open_client(url) as port:
             assert request(port, Command(MessageId.QFREEHEAP), MessageId.FREEHEAP)
         warnings = served.line_warnings()
-    assert len(warnings) == 2, warnings
-    assert "rfc2217: the host set the line to 9600 8N1" in warnings[0]
+    assert len(warnings) == 2, warnings  # 9600 again from the same client: no new warning
+    assert re.fullmatch(
+        r"warning: rfc2217: client 127\.0\.0\.1:\d+: the host set the line to 9600 8N1, but "
+        r"the board's UART runs 57600 8N1: a real board would receive garbage \(bytes are "
+        r"passed on unchanged\)",
+        warnings[0],
+    )
     assert "57600 7O2" in warnings[1]
+
+
+def test_every_client_that_sets_a_wrong_baud_rate_is_warned() -> None:
+    """Two successive pyserial rfc2217:// clients at 9600: a warning for each, naming it;
+    the summary lists the warning once, with its count."""
+    with serving(_options()) as served:
+        url = _url(served.server.rfc2217_address)
+        peers = []
+        for count in (1, 2):
+            with open_client(url, baudrate=9600) as port:
+                assert request(port, Command(MessageId.QFREEHEAP), MessageId.FREEHEAP)
+                wait_until(lambda n=count: len(served.line_warnings()) == n, f"warning {count}")
+                peers.append(served.line_warnings()[-1].split()[3].rstrip(":"))
+        warnings = served.line_warnings()
+        summary = served.server.summary().splitlines()
+    assert len(warnings) == 2, warnings
+    assert len(set(peers)) == 2, peers
+    for warning, peer in zip(warnings, peers, strict=True):
+        assert warning.startswith(f"warning: rfc2217: client {peer}: the host set the line")
+        assert "to 9600 8N1" in warning
+    summary_warnings = [line for line in summary if line.startswith("warning: ")]
+    assert summary_warnings == [
+        "warning: rfc2217: the host set the line to 9600 8N1, but the board's UART runs "
+        "57600 8N1: a real board would receive garbage (bytes are passed on unchanged) "
+        "(2 times)"
+    ]
 
 
 def test_second_client_refused_and_telnet_garbage_survived() -> None:

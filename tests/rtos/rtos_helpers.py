@@ -7,7 +7,8 @@ that the two event streams are identical, so every scenario of the suite tests t
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -19,7 +20,31 @@ from al5d_fw.rtos.kernel import Kernel
 from al5d_fw.rtos.trace import TraceEvent
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-ORACLE_DIR = REPO_ROOT.parent / "shared" / "freertos-oracle"
+ORACLE_VARIABLE = "AL5D_ORACLE_DIR"
+"""The environment variable that names the folder of the real kernel's recordings."""
+DEFAULT_ORACLE_DIR = REPO_ROOT.parent / "shared" / "freertos-oracle"
+"""Where the recordings are without it: ``../shared/freertos-oracle`` beside the clone."""
+
+
+def oracle_dir(environ: Mapping[str, str] = os.environ) -> Path:
+    """The oracle's folder: ``$AL5D_ORACLE_DIR`` (relative to the current directory; unset
+    or empty: :data:`DEFAULT_ORACLE_DIR`)."""
+    chosen = environ.get(ORACLE_VARIABLE, "")
+    return Path(chosen).expanduser().resolve() if chosen else DEFAULT_ORACLE_DIR
+
+
+def oracle_missing(folder: Path) -> str:
+    """The skip reason of the oracle tests when ``folder`` holds no recordings."""
+    return (
+        f"oracle recordings (*.json) not found in {folder}: set {ORACLE_VARIABLE} to the "
+        "freertos-oracle folder (default: ../shared/freertos-oracle beside the clone)"
+    )
+
+
+ORACLE_DIR = oracle_dir()
+ORACLE_FILES = sorted(ORACLE_DIR.glob("*.json")) if ORACLE_DIR.is_dir() else []
+"""The recordings (none if the folder is missing)."""
+ORACLE_SKIP = oracle_missing(ORACLE_DIR)
 RECORDINGS_DIR = Path(__file__).resolve().parent / "recordings"
 FOREVER = "portMAX_DELAY"
 ResultT = TypeVar("ResultT")

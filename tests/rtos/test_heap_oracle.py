@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from rtos_helpers import ORACLE_DIR, ORACLE_FILES, ORACLE_SKIP, oracle_missing
 
 from al5d_fw.rtos.config import (
     QUEUE_STRUCT_SIZE,
@@ -27,14 +28,8 @@ from al5d_fw.rtos.config import (
 )
 from al5d_fw.rtos.heap import Heap, create_heap
 
-ORACLE_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "freertos-oracle"
-ORACLE_FILES = sorted(ORACLE_DIR.glob("*.json")) if ORACLE_DIR.is_dir() else []
 ORACLE_PARAMS = [pytest.param(path, id=path.stem) for path in ORACLE_FILES] or [
-    pytest.param(
-        None,
-        marks=pytest.mark.skip(reason=f"oracle recordings not found in {ORACLE_DIR}"),
-        id="no-oracle",
-    )
+    pytest.param(None, marks=pytest.mark.skip(reason=ORACLE_SKIP), id="no-oracle")
 ]
 
 Json = dict[str, Any]
@@ -148,7 +143,7 @@ def test_heap2_name16_creation_by_creation() -> None:
     """heap2_name16 spelled out: every creation's cost and the figure it leaves."""
     path = ORACLE_DIR / "heap2_name16.json"
     if not path.is_file():
-        pytest.skip(f"oracle recording {path} not found")
+        pytest.skip(oracle_missing(ORACLE_DIR) if not ORACLE_FILES else f"{path} not found")
     recording = load(path)
     assert recording["scenario"]["config"]["heap"] == 2
     _, creates, start = observed_heap(recording["observed"])
@@ -178,7 +173,7 @@ def test_heap2_name16_task_list_and_delete() -> None:
     deleted T64's stack and TCB come back when IDLE runs (prvDeleteTCB)."""
     path = ORACLE_DIR / "heap2_name16.json"
     if not path.is_file():
-        pytest.skip(f"oracle recording {path} not found")
+        pytest.skip(oracle_missing(ORACLE_DIR) if not ORACLE_FILES else f"{path} not found")
     recording = load(path)
     observed_values = [
         event["value"]

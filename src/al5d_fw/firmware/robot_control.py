@@ -67,7 +67,8 @@ from al5d_fw.rtos.config import PORT_MAX_DELAY
 def LargestDistance(targets: tuple[int, ...], actual: tuple[int, ...]) -> int:  # noqa: N802
     """e_max: the largest |target - actual| over the servos, PWM counts (the C loop over
     the six servos, as one max over their distances)."""
-    return max(map(abs, map(sub, targets, actual)))
+    e_max: int = max(map(abs, map(sub, targets, actual)))
+    return e_max
 
 
 def CommandPose(command: ProgramCommand) -> Pose:  # noqa: N802

@@ -267,6 +267,16 @@ def _await_log(client: Client, count: int) -> None:
         client.listen(POLL_S)
 
 
+OUTPUTS_UNKNOWN = (
+    "play cannot tell whether the board's servo outputs are on (no message reports them): "
+    "they are off from the board's start until a PWMON and after a PWMOFF, and a program "
+    "then runs with the servos limp; --power-on sends PWMON first"
+)
+"""The warning of a play without ``--power-on``. The firmware's protocol has no message that
+reports the output enables (PWMON, PWMOFF and STARTPOS are all answered with the same
+XYZABG and ANGLES), so play says what it does not know instead of guessing."""
+
+
 def run_play(
     url: str,
     path: Path | str,
@@ -276,10 +286,15 @@ def run_play(
     timeout: float = 2.0,
     out: TextIO | None = None,
     err: TextIO | None = None,
+    power_on: bool = False,
 ) -> int:
     """``al5d-fw play``: load the file, play it with a progress bar (stderr), print LOGGERs
     and a summary to ``out`` (default stdout), a warning to ``err`` (default stderr) when the
     board ended the run much later than planned.
+
+    ``power_on``: send PWMON first and wait for its replies (XYZABG, ANGLES: the servo
+    outputs are on, the arm goes to the start position); without it, the warning
+    :data:`OUTPUTS_UNKNOWN` on ``err`` before the upload.
 
     Ctrl-C stops cleanly: STARTPOS (the GUI's stop: the run ends, the arm goes home), the
     port is closed, exit status 130 (143 after SIGTERM, 129 after SIGHUP). Returns 0, or 1
@@ -287,11 +302,16 @@ def run_play(
     Raises ClientError (port, timeout) and ProgramFileError / OSError (the file).
     """
     out = sys.stdout if out is None else out
+    err = sys.stderr if err is None else err
     program = load_program(path)
     count = len(program.commands)
     from tqdm import tqdm  # imported here, not at start-up (about 30 ms)
 
     with Client(url, timeout=timeout) as client:
+        if power_on:
+            client.power_on()  # ClientTimeout unless XYZABG then ANGLES come
+        else:
+            print(f"warning: {OUTPUTS_UNKNOWN}", file=err, flush=True)
         bar = tqdm(total=count, unit="cmd", file=sys.stderr, dynamic_ncols=True)
         try:
             report = _play_with_bar(client, program, bar, cyclic, passes, speed, out)
@@ -301,7 +321,7 @@ def run_play(
         bar.close()
     warning = report.late_warning()
     if warning is not None:
-        print(f"warning: {warning}", file=sys.stderr if err is None else err)
+        print(f"warning: {warning}", file=err)
     summary = f"{report.passes} passes, {report.commands} commands, {len(report.log)} LOGGER"
     print(f"done: {summary}", file=out)
     return 1 if report.log else 0

@@ -8,6 +8,8 @@ start is complete, then stops the session at once: the outputs are written whole
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 from collections.abc import Callable
 from typing import TextIO
@@ -42,6 +44,20 @@ def parse_speed(text: str) -> float:
     return check_speed(value)
 
 
+def serving_note() -> str:
+    """The note serve logs once it serves: how to stop it. A background job of a
+    non-interactive shell (``al5d-fw serve ... &`` in a script) starts with SIGINT ignored,
+    and an ignored signal stays ignored (:mod:`al5d_fw.interrupt`), so the note then names
+    SIGTERM and this process."""
+    sigint = getattr(signal, "SIGINT", None)
+    if sigint is not None and signal.getsignal(sigint) is signal.SIG_IGN:
+        return (
+            f"serving; SIGINT is ignored here (started in the background by a script?): "
+            f"SIGTERM stops (kill {os.getpid()})"
+        )
+    return "serving; Ctrl-C stops"
+
+
 def run_serve(options: ServeOptions, out: TextIO | None = None, err: TextIO | None = None) -> int:
     """Serve until Ctrl-C (or SIGTERM, SIGHUP); 0 after a clean shutdown, 2 on an error, 4
     when the user's C failed (crashed, endless loop). The device
@@ -72,7 +88,7 @@ def _serve(server: Server, out: TextIO, log: Callable[[str], None]) -> int:
     try:
         print("\n".join(server.endpoints()), file=out, flush=True)
         if serving:
-            log("serving; Ctrl-C stops")
+            log(serving_note())
             while not server.wait(POLL_S):
                 pass
     except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP

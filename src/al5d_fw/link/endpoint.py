@@ -67,10 +67,15 @@ class Note:
 
 @dataclass(frozen=True)
 class LineChange:
-    """Endpoint ``source`` saw its host apply ``settings``."""
+    """Endpoint ``source`` saw its host apply ``settings``; on an endpoint with a session
+    per client (RFC 2217), ``client`` names the client (``127.0.0.1:40522``) and
+    ``session`` numbers its connection (1 for the first), so that each client's settings
+    are judged afresh; a pty's line has one session, 0."""
 
     source: str
     settings: LineSettings
+    client: str = ""
+    session: int = 0
 
 
 Control = Note | LineChange

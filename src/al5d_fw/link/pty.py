@@ -3,8 +3,23 @@
 The slave is put in raw mode at 57600 8N1, and the server keeps a slave descriptor open for
 its whole life: clients may open, close and reopen the device any number of times, and the
 master never sees the hang-up (EIO) of a slave nobody holds (handled anyway: it only means
-a short pause). ``--link`` makes a symlink to the slave (an existing symlink there is
-replaced), removed on close if it still points to this pty.
+a short pause). ``--link`` makes a symlink to the slave, removed on close if it still
+points to this pty (:meth:`PtyEndpoint.close`: Ctrl-C, SIGTERM, SIGHUP, a failed start, the
+end of serve; only SIGKILL leaves it, and the next ``--link`` there replaces it).
+
+What may be at the ``--link`` path already (:func:`link_problem`):
+
+- nothing: the link is created (``symlink(2)``, which never replaces anything);
+- a symlink whose target is gone (a serve that was killed) or a pty slave (``/dev/pts/N``,
+  ``/dev/ttysN``): replaced atomically (a new link beside it, renamed over it);
+- anything else is refused and left as it is: a device node (a real serial port), a
+  symlink to one (a udev-made ``/dev/serial/by-id/...`` or ``/dev/ttyUSB0`` alias: taking
+  its name would hide the device), to a regular file or a directory; a file, a directory.
+
+Creating a name in ``/dev`` needs root (or a udev rule, or ``sudo``): without permission the
+error says so, and that a path one can write (``--link ./ttyAL5D``) works as well. A GUI
+that lists only ``/dev/ttyS*``, ``/dev/ttyUSB*`` and ``/dev/ttyACM*`` (Mono's
+``SerialPort.GetPortNames``) sees ``--link /dev/ttyUSB9``.
 
 Board bytes are written to the master without blocking. A pty cannot tell whether anybody
 has the slave open, so what the board sends while no client reads stays in the kernel's tty
@@ -21,7 +36,9 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import select
+import stat
 import termios
 import threading
 import time
@@ -58,7 +75,69 @@ _CFLAG, _ISPEED, _OSPEED = 2, 4, 5
 
 
 class LinkError(Al5dError, OSError):
-    """The ``--link`` path cannot be used."""
+    """The ``--link`` path cannot be used (the message says why, on one line)."""
+
+
+PTY_SLAVE = re.compile(r"/dev/pts/\d+|/dev/ttys\d+")
+"""The names ``openpty`` gives pty slaves: ``/dev/pts/N`` (Linux, the BSDs), ``/dev/ttysN``
+(macOS)."""
+
+
+def is_pty_slave(path: str) -> bool:
+    """``path`` (resolved) is a character device named as a pty slave."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) and PTY_SLAVE.fullmatch(path) is not None
+
+
+def _kind(mode: int) -> str:
+    """What a file of ``mode`` is, in words."""
+    kinds = (
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((name for test, name in kinds if test(mode)), "a file")
+
+
+def link_problem(link: Path) -> str | None:
+    """Why serve must not replace what is at ``link`` (None: nothing is there, or a symlink
+    to a pty slave or to nothing, which may be replaced)."""
+    try:
+        mode = os.lstat(link).st_mode
+    except FileNotFoundError:
+        return None
+    if not stat.S_ISLNK(mode):
+        what = _kind(mode)
+        hint = " (a real serial port?)" if stat.S_ISCHR(mode) else ""
+        return f"exists and is {what}{hint}: serve replaces only an old link to a pty"
+    target = os.path.realpath(link)
+    try:
+        target_mode = os.stat(target).st_mode
+    except OSError:
+        return None  # a dangling link: a serve that was killed left it
+    if is_pty_slave(target):
+        return None
+    return (
+        f"is a symlink to {_kind(target_mode)}, {target}: serve replaces only an old link "
+        "to a pty (choose another name)"
+    )
+
+
+def permission_text(link: Path) -> str:
+    """The one line for a ``--link`` that may not be created for lack of permission."""
+    folder = Path(os.path.abspath(link)).parent
+    if folder == Path("/dev") or Path("/dev") in folder.parents:
+        return (
+            f"permission denied: creating a link in {folder} needs root (run serve with sudo, "
+            "or have a udev rule make the link); a path you can write works too, e.g. "
+            "--link ./ttyAL5D"
+        )
+    return f"permission denied in {folder}: give a path you can write, e.g. --link ./ttyAL5D"
 
 
 def line_settings(attrs: list[object]) -> LineSettings:
@@ -112,8 +191,25 @@ class PtyEndpoint(Endpoint):
         self._reader = start_thread(self._read_loop, "pty reader")
 
     def _make_link(self, link: Path, target: str) -> None:
-        if link.is_dir() or (link.exists() and not link.is_symlink()):
-            raise LinkError("exists and is not a symlink")
+        """The symlink ``link`` -> ``target``; LinkError (one line) if it may not be made.
+
+        A new name is created by ``symlink(2)`` itself, which fails rather than replace
+        anything that appeared meanwhile. An old link (:func:`link_problem`: to a pty or to
+        nothing) is replaced through a temporary link renamed over it, so the name never
+        disappears; only in the moment between the look and the rename could something
+        else take its place."""
+        try:
+            os.symlink(target, link)
+        except FileExistsError:
+            problem = link_problem(link)
+            if problem is not None:
+                raise LinkError(problem) from None
+            self._replace_link(link, target)
+        except OSError as error:
+            raise LinkError(_link_error_text(link, error)) from error
+        self._linked = True
+
+    def _replace_link(self, link: Path, target: str) -> None:
         temporary = link.with_name(f".{link.name}.{os.getpid()}.tmp")
         with contextlib.suppress(FileNotFoundError):
             temporary.unlink()
@@ -121,8 +217,9 @@ class PtyEndpoint(Endpoint):
             os.symlink(target, temporary)
             os.replace(temporary, link)
         except OSError as error:
-            raise LinkError(error.strerror or str(error)) from error
-        self._linked = True
+            with contextlib.suppress(OSError):
+                temporary.unlink()
+            raise LinkError(_link_error_text(link, error)) from error
 
     def describe(self) -> str:
         """``pty /dev/pts/4`` (and its link)."""
@@ -186,3 +283,12 @@ class PtyEndpoint(Endpoint):
             if link.is_symlink() and os.readlink(link) == self.path:
                 link.unlink()
         self._linked = False
+
+
+def _link_error_text(link: Path, error: OSError) -> str:
+    """Why the link could not be made, on one line."""
+    if error.errno in (errno.EACCES, errno.EPERM):
+        return permission_text(link)
+    if error.errno == errno.ENOENT:
+        return f"no such directory {Path(os.path.abspath(link)).parent}"
+    return error.strerror or str(error)

@@ -5,9 +5,10 @@ and Telnet commands, and hands the well-formed commands, whole, to a
 ``serial.rfc2217.PortManager``, which negotiates the options, answers and doubles 0xFF in
 the board's bytes (``escape``). The manager applies the client's set-baud, data size, parity
 and stop bits requests to a :class:`PortSettings`, which only records them: the board runs
-57600 8N1 whatever is asked, and a different setting is reported (once per setting) when the
-client's next bytes reach the board, or after a quiet poll period, so that one
-reconfiguration (four separate requests) is judged as a whole. A malformed sequence (a
+57600 8N1 whatever is asked, and a different setting is reported (once per setting and
+client: every new client is judged afresh) when the client's next bytes reach the board, or
+after a quiet poll period, so that one reconfiguration (four separate requests) is judged as
+a whole. A malformed sequence (a
 truncated subnegotiation, an IAC SE with no IAC SB, ...) is skipped and counted, and the
 bytes after it are filtered as usual; a client's skipped sequences are noted in one line at
 most every :data:`REPORT_INTERVAL_S` (the first at once, the rest as a count), and the
@@ -301,7 +302,10 @@ class Rfc2217Session(Session):
     endpoint: Rfc2217Endpoint
 
     def begin(self) -> None:
-        """Create the port manager (it sends the first option requests at once)."""
+        """Number the session, create the port manager (it sends the first option requests
+        at once)."""
+        self.endpoint.sessions += 1
+        self.number = self.endpoint.sessions
         self.settings = PortSettings(self.output.clear)
         self._reported = self.settings.line()
         self._skipped_lock = threading.Lock()
@@ -363,7 +367,8 @@ class Rfc2217Session(Session):
         line = self.settings.line()
         if line != self._reported:
             self._reported = line
-            self.endpoint.inbox.put_control(LineChange(self.endpoint.kind, line))
+            change = LineChange(self.endpoint.kind, line, self.peer, self.number)
+            self.endpoint.inbox.put_control(change)
 
 
 def _skipped_text(count: int, more: str = "") -> str:
@@ -381,6 +386,8 @@ class Rfc2217Endpoint(TcpEndpoint):
 
     def __init__(self, inbox: Inbox, address: tuple[str, int]) -> None:
         super().__init__(inbox, address)
+        self.sessions = 0
+        """Client sessions begun (each one's number, :attr:`Rfc2217Session.number`)."""
         self.skipped = 0
         """Malformed Telnet sequences skipped, over every client served."""
         self.last_skipped = ""

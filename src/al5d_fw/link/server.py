@@ -133,7 +133,8 @@ class ServeStats:
     """The session so far: virtual time (cycles) and wall seconds since the start, host bytes
     given to the UART, board bytes it sent, board bytes discarded per endpoint, host bytes
     lost to RX overrun, board resets, lag, how late host bytes entered the line (wall s, when
-    it was idle), warnings given."""
+    it was idle), warnings given (each once, ``(N times)`` after one given more often: a
+    line-settings warning once per client)."""
 
     cycle: int
     wall_seconds: float
@@ -194,9 +195,10 @@ class Server:
         self._board: Board | None = None
         self._chunks: list[tuple[int, bytes]] = []
         self._out = bytearray()
-        self._seen_lines: set[LineSettings] = set()
+        self._seen_lines: dict[str, set[LineSettings]] = {}
         self._lines: dict[str, LineSettings] = {}
-        self._warnings: list[str] = []
+        self._line_sessions: dict[str, int] = {}
+        self._warnings: dict[str, int] = {}
         step = self._pacer.cycles(MAX_STEP_S)
         self._max_step = min(MAX_STEP_CYCLES, max(CYCLES_PER_MS, step))
         self._started_wall = 0.0
@@ -544,19 +546,29 @@ class Server:
         self._line_change(board, control)
 
     def _line_change(self, board: Board, change: LineChange) -> None:
-        settings = change.settings
-        self._annotate(board, f"{change.source}: host line settings {settings}")
-        previous = self._lines.get(change.source, BOARD_LINE)
-        self._lines[change.source] = settings
+        """Annotate a host's new line settings; warn once per setting other than 57600 8N1
+        and per client (a new session of the endpoint starts afresh, so every client that
+        sets a wrong baud rate is told). The summary lists each warning once, with a count."""
+        source, settings = change.source, change.settings
+        if self._line_sessions.get(source, change.session) != change.session:
+            self._lines.pop(source, None)
+            self._seen_lines.pop(source, None)
+        self._line_sessions[source] = change.session
+        who = f"{source}: client {change.client}" if change.client else source
+        self._annotate(board, f"{who}: host line settings {settings}")
+        previous = self._lines.get(source, BOARD_LINE)
+        self._lines[source] = settings
         if settings == BOARD_LINE and previous != BOARD_LINE:
-            self.log(f"{change.source}: the host set the line back to {settings}")
-        if settings == BOARD_LINE or settings in self._seen_lines:
+            self.log(f"{who}: the host set the line back to {settings}")
+        seen = self._seen_lines.setdefault(source, set())
+        if settings == BOARD_LINE or settings in seen:
             return
-        self._seen_lines.add(settings)
-        self._warn(
-            f"{change.source}: the host set the line to {settings}, but the board's UART runs "
-            f"{BOARD_LINE}: a real board would receive garbage (bytes are passed on unchanged)"
+        seen.add(settings)
+        problem = (
+            f"the host set the line to {settings}, but the board's UART runs {BOARD_LINE}: a "
+            "real board would receive garbage (bytes are passed on unchanged)"
         )
+        self._warn(f"{who}: {problem}", summary=f"{source}: {problem}")
 
     def _lag_warning(self, board: Board, late: float) -> None:
         self._warn(
@@ -565,8 +577,11 @@ class Server:
         )
         self._annotate(board, f"lag above {self._lag.threshold * 1000:g} ms")
 
-    def _warn(self, text: str) -> None:
-        self._warnings.append(text)
+    def _warn(self, text: str, summary: str | None = None) -> None:
+        """Log ``text`` as a warning; the summary lists ``summary`` (default: the same
+        text) once, with the number of times it was given."""
+        key = text if summary is None else summary
+        self._warnings[key] = self._warnings.get(key, 0) + 1
         self.log(f"warning: {text}")
 
     def _annotate(self, board: Board, text: str) -> None:
@@ -589,7 +604,10 @@ class Server:
             resets=self.resets,
             lag=self._lag.report(),
             input_late=self.input_late,
-            warnings=tuple(self._warnings),
+            warnings=tuple(
+                text if count == 1 else f"{text} ({count} times)"
+                for text, count in self._warnings.items()
+            ),
         )
 
     def summary(self) -> str:

@@ -95,7 +95,9 @@ def _named_compiler(text: str, source: str) -> list[str]:
     return argv
 
 
-def _run_compiler(cmd: list[str], what: str) -> None:
+def run_compiler(cmd: list[str], what: str) -> None:
+    """Run one compiler command ``cmd`` on ``what`` (named in the errors): BuildError if it
+    cannot run or times out, CompileError with its messages if it fails."""
     try:
         done = subprocess.run(
             cmd, capture_output=True, text=True, check=False, timeout=COMPILE_TIMEOUT_S
@@ -123,9 +125,9 @@ def compile_sources(
         user_lib = out_dir / f"user{SUFFIX}"
         cmd = [*compiler, *CFLAGS, "-include", str(header), *includes, *shlex.split(cflags)]
         cmd += ["-o", str(user_lib), *(str(s) for s in sources), "-lm"]
-        _run_compiler(cmd, " ".join(str(s) for s in sources))
+        run_compiler(cmd, " ".join(str(s) for s in sources))
         driver_lib = out_dir / f"driver{SUFFIX}"
-        _run_compiler([*compiler, *CFLAGS, "-o", str(driver_lib), str(driver)], DRIVER)
+        run_compiler([*compiler, *CFLAGS, "-o", str(driver_lib), str(driver)], DRIVER)
     return user_lib, driver_lib
 
 
