@@ -6,6 +6,8 @@ from __future__ import annotations
 import contextlib
 import os
 import select
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -263,3 +265,38 @@ class PtyPair:
         for fd in (*self._a, *self._b):
             if fd >= 0:
                 os.close(fd)
+
+
+NOBODY = 65534
+"""The unprivileged user (and group) the permission tests run the command line as."""
+_AS_NOBODY = f"""
+import os, sys
+import importlib.readers  # imported lazily by importlib.resources; /root may be closed
+from al5d_fw.cli import build_parser, main
+{{imports}}
+
+build_parser()  # every module the command line loads before it opens anything
+if os.getuid() == 0:  # root: become nobody (the interpreter itself may not be readable)
+    os.setgroups([])
+    os.setresgid({NOBODY}, {NOBODY}, {NOBODY})
+    os.setresuid({NOBODY}, {NOBODY}, {NOBODY})
+assert os.geteuid() != 0
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def run_unprivileged(
+    modules: str, *arguments: str, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """``al5d-fw ARGUMENTS`` as an unprivileged user: as nobody when the tests run as root,
+    else as the caller; ``modules`` (comma-separated) are imported first, while root can
+    still read them."""
+    script = _AS_NOBODY.replace("{imports}", f"import {modules}")
+    return subprocess.run(
+        [sys.executable, "-c", script, *arguments],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+        env=env,
+    )

@@ -19,43 +19,25 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from link_helpers import SPEED, TIMEOUT_S, serving
+from link_helpers import SPEED, TIMEOUT_S, run_unprivileged, serving
 
 from al5d_fw.link import ServeError, ServeOptions, Server
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="pseudo-terminals are POSIX")
 
-NOBODY = 65534
-"""The unprivileged user (and group) the permission tests run serve as."""
-UNPRIVILEGED_SERVE = f"""
-import os, sys
-from al5d_fw.cli import build_parser, main
-import al5d_fw.firmware.common_h, al5d_fw.link.command, al5d_fw.link.pty, al5d_fw.link.server
-import al5d_fw.user_c.options
-
-build_parser()  # every module the command line loads before serve opens its link
-if os.getuid() == 0:  # root: become nobody (the interpreter itself may not be readable)
-    os.setgroups([])
-    os.setresgid({NOBODY}, {NOBODY}, {NOBODY})
-    os.setresuid({NOBODY}, {NOBODY}, {NOBODY})
-assert os.geteuid() != 0
-sys.exit(main(["serve", *sys.argv[1:]]))
-"""
-"""serve as an unprivileged user: as nobody when started as root, else as the caller."""
-
-
 def _pty(**changes: Any) -> ServeOptions:
     return replace(ServeOptions(pty=True, speed=SPEED), **changes)
 
 
+SERVE_MODULES = (
+    "al5d_fw.firmware.common_h, al5d_fw.link.command, al5d_fw.link.pty, al5d_fw.link.server, "
+    "al5d_fw.user_c.options"
+)
+"""What serve loads before it opens its link."""
+
+
 def _serve_unprivileged(*arguments: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-c", UNPRIVILEGED_SERVE, *arguments],
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
-        check=False,
-    )
+    return run_unprivileged(SERVE_MODULES, "serve", *arguments)
 
 
 def _free_dev_name() -> Path:

@@ -19,7 +19,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from link_helpers import TIMEOUT_S, wait_until
+from link_helpers import TIMEOUT_S, run_unprivileged, wait_until
 
 from al5d_fw.cli import main
 from al5d_fw.link.shim import LIBRARY, ShimError, library_path, read_source
@@ -252,23 +252,6 @@ def test_an_unwritable_cache_is_one_clear_line(
     assert "Not a directory" in message and "\n" not in message
 
 
-UNPRIVILEGED_SHIM_PATH = """
-import os, sys
-from al5d_fw.cli import build_parser, main
-import importlib.readers  # imported lazily by importlib.resources; /root may be closed
-import al5d_fw.link.shim, al5d_fw.user_c.build
-
-build_parser()  # every module the command line loads before the library is looked for
-if os.getuid() == 0:  # root writes anywhere: become nobody (uid and gid 65534)
-    os.setgroups([])
-    os.setresgid(65534, 65534, 65534)
-    os.setresuid(65534, 65534, 65534)
-assert os.geteuid() != 0
-sys.exit(main(["shim", "--path"]))
-"""
-"""``al5d-fw shim --path`` as an unprivileged user, so that a read-only folder is one."""
-
-
 @pytest.mark.parametrize(("mode", "what"), [(0o555, "write"), (0o600, "read")])
 def test_a_read_only_or_closed_cache_is_one_clear_line(mode: int, what: str) -> None:
     """Read-only (0o555): the folder cannot be made; closed (0o600): not even looked in."""
@@ -277,14 +260,8 @@ def test_a_read_only_or_closed_cache_is_one_clear_line(mode: int, what: str) -> 
         cache = Path(base) / "cache"
         (cache / "al5d-fw").mkdir(parents=True)
         (cache / "al5d-fw").chmod(mode)
-        done = subprocess.run(
-            [sys.executable, "-c", UNPRIVILEGED_SHIM_PATH],
-            env={**os.environ, "XDG_CACHE_HOME": str(cache)},
-            capture_output=True,
-            text=True,
-            timeout=TIMEOUT_S,
-            check=False,
-        )
+        env = {**os.environ, "XDG_CACHE_HOME": str(cache)}
+        done = run_unprivileged("al5d_fw.link.shim", "shim", "--path", env=env)
     assert done.returncode == 2, done.stderr
     expected = f"al5d-fw shim: cannot {what} the library cache {cache}/al5d-fw/shim/"
     assert done.stderr.startswith(expected), done.stderr

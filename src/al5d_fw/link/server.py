@@ -166,6 +166,16 @@ def session_header(name: str, config: FirmwareConfig, verbose: bool) -> TraceHea
     return trace_header(dataclasses.replace(scenario, config=config), verbose)
 
 
+@dataclass
+class HostLine:
+    """What one endpoint's host did to its line in its current session (a new RFC 2217
+    client starts a new one): the settings it applied last, those already warned about."""
+
+    session: int
+    settings: LineSettings = BOARD_LINE
+    warned: set[LineSettings] = dataclasses.field(default_factory=set)
+
+
 class Server:
     """The board behind the endpoints of ``options``; a context manager (start/stop).
 
@@ -195,9 +205,7 @@ class Server:
         self._board: Board | None = None
         self._chunks: list[tuple[int, bytes]] = []
         self._out = bytearray()
-        self._seen_lines: dict[str, set[LineSettings]] = {}
-        self._lines: dict[str, LineSettings] = {}
-        self._line_sessions: dict[str, int] = {}
+        self._host_lines: dict[str, HostLine] = {}
         self._warnings: dict[str, int] = {}
         step = self._pacer.cycles(MAX_STEP_S)
         self._max_step = min(MAX_STEP_CYCLES, max(CYCLES_PER_MS, step))
@@ -550,20 +558,17 @@ class Server:
         and per client (a new session of the endpoint starts afresh, so every client that
         sets a wrong baud rate is told). The summary lists each warning once, with a count."""
         source, settings = change.source, change.settings
-        if self._line_sessions.get(source, change.session) != change.session:
-            self._lines.pop(source, None)
-            self._seen_lines.pop(source, None)
-        self._line_sessions[source] = change.session
+        host = self._host_lines.get(source)
+        if host is None or host.session != change.session:
+            host = self._host_lines[source] = HostLine(change.session)
         who = f"{source}: client {change.client}" if change.client else source
         self._annotate(board, f"{who}: host line settings {settings}")
-        previous = self._lines.get(source, BOARD_LINE)
-        self._lines[source] = settings
+        previous, host.settings = host.settings, settings
         if settings == BOARD_LINE and previous != BOARD_LINE:
             self.log(f"{who}: the host set the line back to {settings}")
-        seen = self._seen_lines.setdefault(source, set())
-        if settings == BOARD_LINE or settings in seen:
+        if settings == BOARD_LINE or settings in host.warned:
             return
-        seen.add(settings)
+        host.warned.add(settings)
         problem = (
             f"the host set the line to {settings}, but the board's UART runs {BOARD_LINE}: a "
             "real board would receive garbage (bytes are passed on unchanged)"

@@ -156,18 +156,11 @@ def preload_environment(environ: Mapping[str, str], library: Path) -> dict[str, 
 
 
 def is_live_link(link: Path) -> bool:
-    """``link`` is a symlink to a terminal that opens (a running serve's ``--link``: a pty
-    slave whose master is held)."""
-    if not link.is_symlink():
-        return False
-    try:
-        fd = os.open(link, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-    except OSError:
-        return False
-    try:
-        return os.isatty(fd)
-    finally:
-        os.close(fd)
+    """``link`` is a symlink to a pty slave that exists (a running serve's ``--link``: its
+    master is held), found without opening it (a real serial device is never touched)."""
+    from al5d_fw.link.pty import is_pty_slave  # POSIX only: after check_platform
+
+    return link.is_symlink() and is_pty_slave(os.path.realpath(link))
 
 
 def _log(text: str) -> None:

@@ -81,6 +81,19 @@ def exposed_on(host: str) -> str | None:
     return "all network interfaces" if everywhere else f"the network address {host}"
 
 
+def exposure_warning(subject: str, host: str, anyone_can: str, unguarded: str) -> str | None:
+    """The warning for ``subject`` bound to ``host`` when other machines can reach it (None
+    on a loopback address): what anyone can then do, and what has no authentication."""
+    where = exposed_on(host)
+    if where is None:
+        return None
+    return (
+        f"{subject} listens on {where}: anyone who can reach this machine can {anyone_can}; "
+        f"{unguarded} has no authentication (bind to 127.0.0.1 or [::1] to keep it on this "
+        "machine)"
+    )
+
+
 class Session:
     """One connected client: a reader thread (host bytes to the endpoint) and an output
     queue (board bytes to the client). Subclasses change the byte encoding both ways."""
@@ -204,14 +217,11 @@ class TcpEndpoint(Endpoint):
     def exposure(self) -> str | None:
         """A warning when the bound address is not a loopback one (None when it is)."""
         assert self.address is not None
-        where = exposed_on(self.address[0])
-        if where is None:
-            return None
-        return (
-            f"{self.describe()} listens on {where}: anyone who can reach this machine can "
-            f"connect and drive the emulated board (send it commands, read its replies); "
-            f"{self.protocol} has no authentication (bind to 127.0.0.1 or [::1] to keep it "
-            "on this machine)"
+        return exposure_warning(
+            self.describe(),
+            self.address[0],
+            "connect and drive the emulated board (send it commands, read its replies)",
+            self.protocol,
         )
 
     def option(self) -> str:

@@ -62,7 +62,7 @@ OVERWRITE = CopyPosition.OVERWRITE
 GIVE_PASSED = DoneCall("xSemaphoreGive", PD_PASS)
 TAKE_PASSED = DoneCall("xSemaphoreTake", PD_PASS)
 TAKE_FAILED = DoneCall("xSemaphoreTake", ERR_QUEUE_EMPTY)
-"""Semaphore calls done when made (see KernelCall): one object for each outcome."""
+"""Semaphore calls done when made (see DoneCall): one object for each outcome."""
 
 Item = bytes | tuple[object, ...] | None
 """What a caller sends or receives: bytes, a tuple (with a format), None (semaphores)."""
@@ -217,12 +217,10 @@ class Queue:
             # Done at once (no trace to report to): generic_send's first round, which finds
             # room and no task to wake, so it neither blocks nor yields. Not when this call
             # is the one over the zero-time budget: run_user_code stops before running it.
-            if self.queue_type is MUTEX:  # copy_data_to_queue's mutex give, written out
-                # vTaskPriorityDisinherit does nothing unless the holder inherited
-                if holder is not None and holder.priority != holder.base_priority:
-                    kernel.priority_disinherit(holder)
-                self.mutex_holder = None
-            self.messages_waiting += 1  # prvCopyDataToQueue (a semaphore's only counts)
+            if self.queue_type is MUTEX:
+                self.copy_data_to_queue(None, SEND_TO_BACK)
+            else:  # prvCopyDataToQueue of a semaphore only counts
+                self.messages_waiting += 1
             return GIVE_PASSED
         # _send_call written out (the hottest give path); no data: what _encode returns.
         stored = None if not self.item_size else self._encode("xSemaphoreGive", None)

@@ -36,7 +36,7 @@ from starlette.responses import JSONResponse, Response, StreamingResponse
 from starlette.routing import BaseRoute, Route
 
 from al5d_fw.errors import Al5dError
-from al5d_fw.link.tcp import exposed_on, format_address, listen
+from al5d_fw.link.tcp import exposure_warning, format_address, listen
 from al5d_fw.view.frames import MAX_WINDOW_CYCLES, TraceFrames
 from al5d_fw.view.hub import Hub
 from al5d_fw.view.model import JsonObject, ViewState, packet_json, render
@@ -236,13 +236,11 @@ class ViewServer:
     def exposure(self) -> str | None:
         """A warning when the bound address is not a loopback one (None when it is)."""
         assert self.address is not None
-        where = exposed_on(self.address[0])
-        if where is None:
-            return None
-        return (
-            f"view {self.url} listens on {where}: anyone who can reach this machine can open "
-            f"the page and watch {self.watchers}; the page has no authentication (bind to "
-            "127.0.0.1 or [::1] to keep it on this machine)"
+        return exposure_warning(
+            f"view {self.url}",
+            self.address[0],
+            f"open the page and watch {self.watchers}",
+            "the page",
         )
 
     def start(self) -> None:
