@@ -88,3 +88,11 @@ def test_firmware_commands_run_without_heavy_packages(tmp_path: Path) -> None:
         shutil.copy(ROOT / "golden" / name, tmp_path / name)
     result = run_python(COMMANDS, str(tmp_path))
     assert result.returncode == 0, result.stderr
+
+
+def test_the_pytest_plugin_imports_the_emulator_only_when_a_fixture_is_used() -> None:
+    """The plugin loads in every pytest run where al5d-fw is installed (issue 17)."""
+    code = "import sys, al5d_fw.testing.plugin; print('al5d_fw.board' in sys.modules)"
+    result = run_python(code)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["False"]

@@ -106,6 +106,9 @@ def test_pyproject_declares_what_the_issue_asks() -> None:
     test_extra = " ".join(project["optional-dependencies"]["test"])
     for name in ("pytest", "hypothesis", "pytest-benchmark", "cmsisdsp"):
         assert name in test_extra
+    testing_extra = " ".join(project["optional-dependencies"]["testing"])
+    assert "pytest" in testing_extra and "hypothesis" in testing_extra
+    assert project["entry-points"]["pytest11"] == {"al5d_fw": "al5d_fw.testing.plugin"}
 
 
 def test_package_ships_py_typed() -> None:

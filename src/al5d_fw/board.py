@@ -27,6 +27,10 @@ Example::
   :meth:`Board.outputs_enabled`, :meth:`Board.led`, :meth:`Board.joints`, :meth:`Board.pose`,
   :meth:`Board.state`, :attr:`Board.systick` (the SysTick registers the port programmed);
   :meth:`Board.subscribe` for every event as it happens.
+- Expectations for tests (:mod:`al5d_fw.expect`, in virtual time, never sleeping):
+  :meth:`~al5d_fw.expect.Expecting.wait_for_reply`, ``expect_logger``, ``expect_no_logger``,
+  ``expect_matches``, ``expect_idle`` (failing with :meth:`Board.busy`'s reasons) and
+  :meth:`Board.expect_healthy` (the health monitors).
 - :meth:`Board.reset` is the reset pin: peripherals to their reset values and the whole
   start-up again; a RESET message (ID 45) does the same from the firmware (NVIC_SystemReset).
   Virtual time goes on; host bytes already on the line keep arriving.
@@ -38,19 +42,21 @@ Example::
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Collection, Iterable
 from dataclasses import dataclass
 from fractions import Fraction
 from types import TracebackType
 from typing import NoReturn, Self
 
 from al5d_fw.clock import Clock, Event
+from al5d_fw.expect import Expecting, check_health
 from al5d_fw.firmware.common import JointAngles, Pose, SharedState
 from al5d_fw.firmware.common_h import DEFAULT_CONFIG, Firmware, FirmwareConfig, Hardware
 from al5d_fw.firmware.kinematic import Kinematics
 from al5d_fw.firmware.main import main
 from al5d_fw.firmware.serial_com import UART3_IRQHandler
 from al5d_fw.health import DEFAULT_LIMITS, HealthMonitor, HealthReport, Limits
+from al5d_fw.health.limits import format_ms
 from al5d_fw.history import ByteHistory, History
 from al5d_fw.mcu import (
     CHANNELS,
@@ -119,7 +125,7 @@ def _nvic_system_reset() -> NoReturn:
     raise SystemResetRequestError
 
 
-class Board:
+class Board(Expecting):
     """One emulated board. ``profile``: the wire rules; ``config``: the firmware decisions
     and its fixed-point configuration; ``trace``: an optional sink for the kernel's events;
     ``fast_forward``: the kernel counts inert ticks in batches and ends a computation no
@@ -398,26 +404,55 @@ class Board:
     def idle(self) -> bool:
         """Nothing left to do but the periodic tasks: no host byte on its way, xSerialReceive
         empty, SCOM, MAIN and AUTO waiting forever, the arm at its targets with no latch
-        pending, and the TX line quiet."""
+        pending, and the TX line quiet (:meth:`busy` says which is not)."""
+        return not self.busy()
+
+    def busy(self) -> list[str]:
+        """What keeps the board from :meth:`idle`, one text each (empty: idle)."""
         fw = self.firmware
         tasks = fw.tasks
         assert tasks is not None
-        kernel = self.kernel
-        return (
-            kernel.waits_forever(tasks.SCOM)
-            and kernel.waits_forever(tasks.MAIN)
-            and kernel.waits_forever(tasks.AUTO)
-            and self.uart.host_pending() == 0
-            and self.uart.rx_level() == 0
-            and fw.xSerialReceive.messages_waiting_get() == 0
-            and fw.g.pwm_actual == fw.g.pwm_target
-            and self.pwm.read_ler() == 0
-            and bool(self.uart.read_lsr() & LSR_TEMT)
+        kernel, uart = self.kernel, self.uart
+        checks = (
+            (kernel.waits_forever(tasks.SCOM), "task SCOM is not waiting for a packet"),
+            (kernel.waits_forever(tasks.MAIN), "task MAIN is not waiting for a command"),
+            (kernel.waits_forever(tasks.AUTO), "task AUTO is not waiting for a program"),
+            (uart.host_pending() == 0, f"{uart.host_pending()} host bytes on the RX line"),
+            (uart.rx_level() == 0, f"{uart.rx_level()} bytes in the RX FIFO"),
+            (fw.xSerialReceive.messages_waiting_get() == 0, "xSerialReceive is not empty"),
+            (fw.g.pwm_actual == fw.g.pwm_target, "the servos are moving to their targets"),
+            (self.pwm.read_ler() == 0, "a PWM latch is pending"),
+            (bool(uart.read_lsr() & LSR_TEMT), "the TX line is sending"),
         )
+        return [text for done, text in checks if not done]
 
     def health_report(self) -> HealthReport:
         """The health monitors' figures and the limits crossed so far (docs/health.md)."""
         return self.health.report(self.clock.now)
+
+    def expect_healthy(self, allow: Collection[str] = ()) -> HealthReport:
+        """No health limit crossed so far, but by the monitors named in ``allow``
+        (al5d_fw.health.MONITORS); ExpectationError listing the crossings otherwise."""
+        __tracebackhide__ = True  # pytest shows the test's line, not this one
+        return check_health(self.health_report(), self._expect_where(), allow)
+
+    # ------------------------------------------------------------ expectations (al5d_fw.expect)
+
+    def _expect_count(self) -> int:
+        return len(self.replies)
+
+    def _expect_since(self, position: int) -> tuple[int, list[Decoded]]:
+        first = max(position, self.replies.first)
+        return first, self.messages(first)
+
+    def _expect_wait(self, condition: Callable[[], bool], within: int) -> bool:
+        return self.run_until_true(condition, within)
+
+    def _expect_quiet(self, within: int) -> list[str]:
+        return [] if self.run_until_idle(within) else self.busy()
+
+    def _expect_where(self) -> str:
+        return f"board at {format_ms(self.clock.now)}"
 
     def messages(self, since: int | None = None) -> list[Decoded]:
         """The decoded replies without their times: those from absolute position ``since``

@@ -24,7 +24,6 @@ from al5d_fw.host.client import (
     ClientPortError,
     ClientTimeout,
     Result,
-    describe,
     parse_task_list,
 )
 from al5d_fw.host.play import auto_waits
@@ -42,6 +41,7 @@ from al5d_fw.protocol import (
     RejectReason,
     Speed,
     TaskList,
+    describe,
     frame,
 )
 from al5d_fw.protocol import Pose as XyzAbg

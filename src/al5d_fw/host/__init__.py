@@ -18,7 +18,6 @@ from al5d_fw.host.client import (
     ClientTimeout,
     Result,
     TaskRow,
-    describe,
     parse_task_list,
 )
 from al5d_fw.host.play import PlannedCommand, PlayReport, plan_program, play_program
@@ -33,6 +32,7 @@ from al5d_fw.host.program_file import (
     parse_program,
     save_program,
 )
+from al5d_fw.protocol.text import describe
 
 __all__ = [
     "FIELD_NAMES",

@@ -28,7 +28,6 @@ that line.
 
 from __future__ import annotations
 
-import json
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -39,7 +38,9 @@ from typing import Protocol, cast
 import serial
 
 from al5d_fw.errors import Al5dError
+from al5d_fw.expect import Expecting
 from al5d_fw.history import History
+from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.mcu.uart import BAUD_RATE
 from al5d_fw.port_url import BUSY_PREFIX, check_url
 from al5d_fw.protocol import (
@@ -62,7 +63,6 @@ from al5d_fw.protocol import (
     WireProfile,
     frame,
 )
-from al5d_fw.protocol.messages import IntRecord
 
 BAUDRATE = BAUD_RATE
 """UART3's line rate (8N1), as the GUI opens the port."""
@@ -145,22 +145,6 @@ class Result:
         return next((m for m in reversed(self.replies) if isinstance(m, Angles)), None)
 
 
-def describe(message: Decoded) -> str:
-    """One line of text for a message: ``NAME field=value ...``; LOGGER and TASKLIST texts
-    as JSON strings."""
-    if isinstance(message, Rejection):
-        return f"bad packet ({message.reason.value}): {message.text}"
-    name = message.id.name
-    if isinstance(message, Logger | TaskList):
-        return f"{name} {json.dumps(message.text)}"
-    if isinstance(message, Program):
-        return f"{name} {len(message.commands)} commands"
-    if isinstance(message, IntRecord):
-        fields = (f"{f.name}={v}" for f, v in zip(message.FIELDS, message.values(), strict=True))
-        return " ".join((name, *fields))
-    return name
-
-
 def _label(message: Message) -> str:
     """The command as a user would type it: ``X 250``, ``SPEED 60``, ``INSTR (3 commands)``."""
     if isinstance(message, Coordinate):
@@ -172,15 +156,21 @@ def _label(message: Message) -> str:
     return message.id.name
 
 
-class Client:
+class Client(Expecting):
     """A connection to a board over a pyserial port URL (57600 8N1); a context manager.
 
     ``timeout``: seconds to wait for a reply; ``settle``: seconds to listen after ALPHA and
     GRIP; ``max_resends``: SENDAGAIN rounds in a row, each way; ``on_log``: called with
     every LOGGER as it arrives; ``keep``: how many of the latest LOGGERs, unsolicited
     messages and rejected packets :attr:`log`, :attr:`unsolicited` and :attr:`rejections`
-    keep (bounded histories, :mod:`al5d_fw.history`; None keeps all). Raises
-    :class:`ClientPortError` if the port cannot be opened.
+    keep (bounded histories, :mod:`al5d_fw.history`; None keeps all), and how many
+    messages of every kind :attr:`received` keeps. Raises :class:`ClientPortError` if the
+    port cannot be opened.
+
+    The expectations of :mod:`al5d_fw.expect` (``wait_for_reply``, ``expect_logger``, ...)
+    read :attr:`received`, whichever call read the messages from the port, and wait on the
+    wall clock (``within`` cycles as real time: 1 s per 100 M cycles); ``expect_idle`` waits
+    for ``settle`` seconds without a byte.
     """
 
     def __init__(
@@ -202,6 +192,7 @@ class Client:
         self.log = History[Logger](keep, "LOGGER")
         self.unsolicited = History[Message](keep, "unsolicited message")
         self.rejections = History[Rejection](keep, "rejected packet")
+        self.received = History[Decoded](keep, "received message")
         self.last_pose: Pose | None = None
         self.last_angles: Angles | None = None
         self.bytes_sent = 0
@@ -212,6 +203,7 @@ class Client:
         self._crc_answers = 0
         self._head: bytes | None = b""  # the first bytes read while they may be a busy line
         self._port = _open(url, timeout)
+        self._last_rx = time.monotonic()
 
     # ------------------------------------------------------------ connection
 
@@ -330,6 +322,35 @@ class Client:
         """Read for ``seconds``: the LOGGERs that came (other messages go to unsolicited)."""
         return self._settle(f"listen {seconds:g} s", seconds)
 
+    # ------------------------------------------------------------ expectations (al5d_fw.expect)
+
+    def _expect_count(self) -> int:
+        return len(self.received)
+
+    def _expect_since(self, position: int) -> tuple[int, list[Decoded]]:
+        self._pump(block=False)
+        first = max(position, self.received.first)
+        return first, self.received[first:]
+
+    def _expect_wait(self, condition: Callable[[], bool], within: int) -> bool:
+        deadline = time.monotonic() + within / CCLK_HZ
+        while not condition():
+            if time.monotonic() >= deadline:
+                return False
+            self._pump()
+        return True
+
+    def _expect_quiet(self, within: int) -> list[str]:
+        def quiet() -> bool:
+            return time.monotonic() - self._last_rx >= self.settle
+
+        if self._expect_wait(quiet, within):
+            return []
+        return [f"bytes kept coming: the line was never quiet for {self.settle:g} s"]
+
+    def _expect_where(self) -> str:
+        return f"client {self.url}"
+
     # ------------------------------------------------------------ wire
 
     def send(self, message: Message) -> None:
@@ -394,13 +415,17 @@ class Client:
         if not block and not self._waiting():
             return
         data = self._read_chunk()
+        if data:
+            self._last_rx = time.monotonic()
         if self._head is not None and data:
             self._watch_start(data)
         for decoded in self._receiver.feed_bytes(data):
             self._handle(decoded)
 
     def _handle(self, decoded: Decoded) -> None:
-        """SENDAGAIN both ways, LOGGER into the log; the rest to the pending queue."""
+        """Every message into :attr:`received`; SENDAGAIN both ways, LOGGER into the log;
+        the rest to the pending queue."""
+        self.received.append(decoded)
         if isinstance(decoded, Rejection):
             self.rejections.append(decoded)
             if decoded.reason is RejectReason.CRC_MISMATCH and self._crc_answers < self.max_resends:

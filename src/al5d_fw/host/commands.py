@@ -15,9 +15,17 @@ from dataclasses import dataclass
 from typing import Any, TextIO
 
 from al5d_fw.fixmath.c_int import INT16_MAX, INT16_MIN
-from al5d_fw.host.client import DEFAULT_TIMEOUT, Client, ClientError, Result, describe
+from al5d_fw.host.client import DEFAULT_TIMEOUT, Client, ClientError, Result
 from al5d_fw.host.program_file import load_program
-from al5d_fw.protocol import DEFAULT_PROFILE, Message, MessageId, Program, TaskList, WireProfile
+from al5d_fw.protocol import (
+    DEFAULT_PROFILE,
+    Message,
+    MessageId,
+    Program,
+    TaskList,
+    WireProfile,
+    describe,
+)
 from al5d_fw.protocol.messages import COORDINATE_QUANTITIES
 
 MAX_WAIT = 3600

@@ -50,6 +50,7 @@ from al5d_fw.errors import Al5dError
 from al5d_fw.firmware.common_h import DEFAULT_CONFIG, FirmwareConfig
 from al5d_fw.firmware.fixed_point import ConfigError
 from al5d_fw.firmware.main import FirmwareStartError
+from al5d_fw.health import HealthReport
 from al5d_fw.link.endpoint import (
     BOARD_LINE,
     Control,
@@ -68,10 +69,9 @@ from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.mcu.uart import ByteReceived, ByteSent
 from al5d_fw.output_file import write_output
 from al5d_fw.protocol import DEFAULT_PROFILE
-from al5d_fw.scenario import parse_scenario
 from al5d_fw.scenario.record import record_raw_scenario
-from al5d_fw.scenario.runner import trace_header
-from al5d_fw.trace import TraceHeader, TraceRecorder
+from al5d_fw.scenario.runner import session_header
+from al5d_fw.trace import TraceRecorder
 from al5d_fw.user_c.build import BuildError
 from al5d_fw.user_c.runtime import UserCodeError
 
@@ -160,12 +160,6 @@ def scenario_name(record: Path | None) -> str:
     return name or DEFAULT_NAME
 
 
-def session_header(name: str, config: FirmwareConfig, verbose: bool) -> TraceHeader:
-    """The trace header ``al5d-fw run`` writes for the recorded scenario."""
-    scenario = parse_scenario(record_raw_scenario(name, [], 0), source="<serve>")
-    return trace_header(dataclasses.replace(scenario, config=config), verbose)
-
-
 @dataclass
 class HostLine:
     """What one endpoint's host did to its line in its current session (a new RFC 2217
@@ -197,6 +191,7 @@ class Server:
         self._endpoints: list[Endpoint] = []
         self._view: LiveView | None = None
         self._stopping = threading.Event()
+        self._board_lock = threading.Lock()
         self._ended = threading.Event()
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
@@ -339,7 +334,7 @@ class Server:
         options = self.options
         recorder = None
         if options.trace is not None:
-            header = session_header(self.name, options.config, options.verbose)
+            header = session_header(self.name, options.config, DEFAULT_PROFILE, options.verbose)
             self._writer = LiveTrace(options.trace, header, self._pacer.now)
             recorder = TraceRecorder(self._writer.write, options.verbose, DEFAULT_PROFILE)
         try:
@@ -464,8 +459,9 @@ class Server:
             assert board is not None
             self._pacer.start(board.now)
             while not self._stopping.is_set():
-                self._step(board, wait=True)
-            self._step(board, wait=False)
+                if self._step(board):
+                    self._sleep(board)
+            self._step(board)
         except UserCodeError as error:
             self._error = error
             self.log(f"error: {error}")
@@ -475,7 +471,13 @@ class Server:
         finally:
             self._ended.set()
 
-    def _step(self, board: Board, wait: bool) -> None:
+    def _step(self, board: Board) -> bool:
+        """One step, holding the board's lock; whether the board caught up with the wall
+        clock (then it sleeps)."""
+        with self._board_lock:
+            return self._step_locked(board)
+
+    def _step_locked(self, board: Board) -> bool:
         pacer = self._pacer
         self._controls(board)
         due = board.next_activity()
@@ -492,8 +494,7 @@ class Server:
             self._lag_warning(board, late)
         if self._view is not None:
             self._view.poll(board, pacer.now())
-        if wait and step_to >= target:
-            self._sleep(board)
+        return step_to >= target
 
     def _sleep(self, board: Board) -> None:
         pacer = self._pacer
@@ -594,6 +595,14 @@ class Server:
             self._recorder.host_action(board.now, text)
 
     # ------------------------------------------------------------ reports
+
+    def health_report(self) -> HealthReport:
+        """The board's health monitors now (taken between two steps of the board thread);
+        ServeError before the start."""
+        if self._board is None:
+            raise ServeError("not started")
+        with self._board_lock:
+            return self._board.health_report()
 
     def stats(self) -> ServeStats:
         """The figures of the session so far."""

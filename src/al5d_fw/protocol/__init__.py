@@ -48,6 +48,7 @@ from al5d_fw.protocol.slip import (
     slip_encode,
 )
 from al5d_fw.protocol.spec import MESSAGE_SPECS, Direction, LengthRule, MessageSpec, lookup_spec
+from al5d_fw.protocol.text import describe
 
 __all__ = [
     "CRC16_ARC",
@@ -87,6 +88,7 @@ __all__ = [
     "compute_crc",
     "crc16",
     "decode_packet",
+    "describe",
     "encode_packet",
     "frame",
     "lookup_spec",

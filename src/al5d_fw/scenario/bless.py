@@ -69,7 +69,7 @@ def _compare(old: Path, new: Path, scenario: Path) -> BlessResult:
     return BlessResult(scenario, old, "changed", lines, result.first_tick)
 
 
-def _is_trace(path: Path) -> bool:
+def is_trace(path: Path) -> bool:
     """Whether ``path`` starts like a trace (its first line is the trace's), even if damaged
     further on; OSError if it cannot be read."""
     try:
@@ -85,7 +85,7 @@ def _check_paths(path: Path, target: Path) -> None:
     if path.suffix != SCENARIO_SUFFIX:
         reason = f"not a scenario: the name must end {SCENARIO_SUFFIX} (its golden: {TRACE_SUFFIX})"
         raise OSError(errno.EINVAL, reason, str(path))
-    if target.exists() and not _is_trace(target):
+    if target.exists() and not is_trace(target):
         reason = "exists and is not an al5d-fw trace; bless will not replace it"
         raise OSError(errno.EEXIST, reason, str(target))
 

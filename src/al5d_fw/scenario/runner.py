@@ -119,14 +119,23 @@ def config_text(config: FirmwareConfig) -> str:
 def trace_header(scenario: Scenario, verbose: bool) -> TraceHeader:
     """The header of a scenario's trace: firmware version, wire profile and settings, the
     fixed-point configuration (KinematicsConfig.describe: files with their SHA-256)."""
-    settings = config_text(scenario.config)
-    firmware = f"al5d-fw {__version__}; {wire_text(scenario.profile)}"
+    return session_header(scenario.name, scenario.config, scenario.profile, verbose)
+
+
+def session_header(
+    name: str, config: FirmwareConfig, profile: WireProfile, verbose: bool
+) -> TraceHeader:
+    """The header of a trace named ``name`` of a board with ``config`` and ``profile``: that
+    of a scenario (:func:`trace_header`), also for a session recorded live (serve, a test's
+    board)."""
+    settings = config_text(config)
+    firmware = f"al5d-fw {__version__}; {wire_text(profile)}"
     if settings:
         firmware += f"; config {settings}"
     return TraceHeader(
         firmware=firmware,
-        fixmath=scenario.config.math.describe(),
-        scenario=scenario.name,
+        fixmath=config.math.describe(),
+        scenario=name,
         verbose=verbose,
     )
 
