@@ -133,6 +133,14 @@ def _limit_problem(message: Message, profile: WireProfile) -> tuple[RejectReason
     return None
 
 
+def packet_bytes(raw_id: int, data: bytes, profile: WireProfile = DEFAULT_PROFILE) -> bytes:
+    """The packet layout: ``ID data CRC1 CRC2``, or the ID alone without data; nothing is
+    checked (the message table, the profile's limits), so any ID and data can be laid out."""
+    if not data:
+        return bytes((raw_id,))
+    return bytes((raw_id,)) + data + crc16(data, profile).to_bytes(CRC_BYTES, profile.crc_byteorder)
+
+
 def encode_packet(message: Message, profile: WireProfile = DEFAULT_PROFILE) -> bytes:
     """The unescaped packet: ID + data + CRC1 CRC2, or the ID alone for no data.
 
@@ -147,10 +155,7 @@ def encode_packet(message: Message, profile: WireProfile = DEFAULT_PROFILE) -> b
     if problem is not None:
         _, field, text = problem
         raise ValueError(f"{field}: {text}")
-    data = encode_data(message, profile)
-    packet = bytes((message.id,))
-    if data:
-        packet += data + crc16(data, profile).to_bytes(CRC_BYTES, profile.crc_byteorder)
+    packet = packet_bytes(message.id, encode_data(message, profile), profile)
     if len(packet) > profile.max_packet_length:
         raise ValueError(
             f"{message.id.name} packet of {len(packet)} bytes exceeds the receive buffer "

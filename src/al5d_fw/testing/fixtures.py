@@ -191,11 +191,10 @@ class Served:
 
     def _wait_start_up(self) -> None:
         """Until the board's start-up replies have gone (an endpoint that opens later does
-        not see them) or the board thread failed."""
+        not see them); FixtureError if the board thread fails first (the caller stops)."""
         deadline = time.monotonic() + SERVE_START_S
         while self.server.stats().cycle < SERVE_SETTLED:
             if not self.server.running or time.monotonic() > deadline:
-                self.server.stop()
                 raise FixtureError(f"serve did not pass its start-up: {'; '.join(self.log)}")
             time.sleep(0.005)
 

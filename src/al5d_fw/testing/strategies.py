@@ -110,7 +110,6 @@ from al5d_fw.protocol import (
     Speed,
     TaskList,
     WireProfile,
-    crc16,
     encode_packet,
     frame,
     lookup_spec,
@@ -118,7 +117,7 @@ from al5d_fw.protocol import (
 )
 from al5d_fw.protocol import Pose as ProtocolPose
 from al5d_fw.protocol.messages import Field
-from al5d_fw.protocol.packet import encode_data
+from al5d_fw.protocol.packet import encode_data, packet_bytes
 from al5d_fw.protocol.profile import CRC_BYTES, ID_BYTES
 
 __all__ = [
@@ -281,15 +280,6 @@ def messages(
 # --- malformed packets ----------------------------------------------------------------------
 
 
-def _packet(raw_id: int, data: bytes, profile: WireProfile) -> bytes:
-    """``ID data CRC1 CRC2`` with the right CRC (the ID alone without data), whatever the ID
-    and the data: the packets ``encode_packet`` refuses to build."""
-    if not data:
-        return bytes((raw_id,))
-    crc = crc16(data, profile).to_bytes(CRC_BYTES, profile.crc_byteorder)
-    return bytes((raw_id,)) + data + crc
-
-
 def _overlong(profile: WireProfile) -> SearchStrategy[bytes]:
     """1..64 bytes more than the receive buffer: up to 64 random bytes, then zeros."""
     return st.builds(
@@ -323,7 +313,7 @@ def _short_tail(ids: Sequence[int], least: int) -> SearchStrategy[bytes]:
 def _unknown_id(profile: WireProfile) -> SearchStrategy[bytes]:
     """An unknown ID alone, with 1..2 bytes, or with 1..64 data bytes and the right CRC."""
     with_data = st.builds(
-        partial(_packet, profile=profile),
+        partial(packet_bytes, profile=profile),
         st.sampled_from(_UNKNOWN_IDS),
         st.binary(min_size=1, max_size=64),
     )
@@ -337,7 +327,7 @@ def _sized_packet(
     """``message_id`` with random data of a length (bytes) drawn from ``lengths``, the
     right CRC."""
     length = draw(lengths)
-    return _packet(message_id, draw(st.binary(min_size=length, max_size=length)), profile)
+    return packet_bytes(message_id, draw(st.binary(min_size=length, max_size=length)), profile)
 
 
 def _wrong_length(profile: WireProfile) -> SearchStrategy[bytes]:
@@ -362,12 +352,12 @@ def _not_ascii(draw: st.DrawFn, profile: WireProfile) -> bytes:
     shortest = max(spec.length.minimum, 1)
     text = draw(st.lists(ascii_bytes, min_size=shortest - 1, max_size=longest - 1))
     text.insert(draw(st.integers(0, len(text))), draw(st.integers(0x80, 0xFF)))
-    return _packet(spec.id, bytes(text), profile)
+    return packet_bytes(spec.id, bytes(text), profile)
 
 
 def _program_packet(commands: Sequence[ProgramCommand], profile: WireProfile) -> bytes:
     """The INSTR packet of ``commands`` with the right CRC, whatever the profile's limits."""
-    return _packet(MessageId.INSTR, encode_data(Program(commands), profile), profile)
+    return packet_bytes(MessageId.INSTR, encode_data(Program(commands), profile), profile)
 
 
 def _too_many_possible(profile: WireProfile) -> bool:
@@ -410,7 +400,7 @@ def _speed_out_of_range(profile: WireProfile) -> SearchStrategy[bytes]:
     """SPEED, or a program command's speed, outside the profile's range."""
     (field,) = Speed.FIELDS
     speed = _bad_speeds(field, profile).map(
-        lambda percent: _packet(MessageId.SPEED, encode_data(Speed(percent), profile), profile)
+        lambda percent: packet_bytes(MessageId.SPEED, encode_data(Speed(percent), profile), profile)
     )
     return st.one_of(speed, _program_with_bad_speed(profile))
 
