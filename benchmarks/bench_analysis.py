@@ -67,8 +67,8 @@ def test_accuracy_sweep_chunk(benchmark: BenchmarkFixture) -> None:
     poses = DEFAULT_GRID.poses(2_000_000, 2_000_000 + CHUNK)
 
     def one_chunk() -> AccuracySweep:
-        sweep = AccuracySweep(VectorKinematics())
-        sweep.add(0, poses)
+        sweep = AccuracySweep()
+        sweep.add(VectorKinematics(), 0, poses)
         return sweep
 
     assert int(benchmark(one_chunk).classes.sum()) == CHUNK

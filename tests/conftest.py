@@ -7,6 +7,7 @@ import sys
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
@@ -16,6 +17,9 @@ if str(_C_TWIN_DIR) not in sys.path:
     sys.path.insert(0, str(_C_TWIN_DIR))
 
 from twin_build import CTwin, CTwinBuildError, build_twin  # noqa: E402
+
+if TYPE_CHECKING:
+    from al5d_fw.parallel.dask_cluster import DaskCluster
 
 
 @pytest.fixture(scope="session")
@@ -74,3 +78,15 @@ def fed_fifo(tmp_path: Path) -> Iterator[FedFifo]:
     stop.set()
     for thread in threads:
         thread.join(5)
+
+
+@pytest.fixture(scope="session")
+def dask_cluster() -> Iterator[DaskCluster]:
+    """One open ``--dask local`` cluster of 2 workers for the session (about 1.5 s to start);
+    its lost-worker notes collect in ``notes``."""
+    from al5d_fw.parallel.dask_cluster import DaskCluster
+
+    notes: list[str] = []
+    with DaskCluster("local", 2, notify=notes.append) as cluster:
+        cluster.notes = notes  # type: ignore[attr-defined]
+        yield cluster

@@ -1,5 +1,5 @@
 """The package's root exception, and the command line's one table of error messages and
-exit statuses (al5d_fw.cli.FAILURES), command by command."""
+exit statuses (al5d_fw.failures.FAILURES), command by command."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 import al5d_fw
-from al5d_fw import cli
+from al5d_fw import cli, failures
 from al5d_fw.cli import main
 from al5d_fw.errors import Al5dError
 from al5d_fw.host.client import ClientError, ClientTimeout
@@ -85,8 +85,8 @@ def test_the_table_names_existing_classes_and_commands() -> None:
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     commands = set(sub.choices)
-    assert set(cli.COMMAND_FAILURES) <= commands
-    tables = [cli.FAILURES, *cli.COMMAND_FAILURES.values()]
+    assert set(failures.COMMAND_FAILURES) <= commands
+    tables = [failures.FAILURES, *failures.COMMAND_FAILURES.values()]
     for name in {name for table in tables for name in table}:
         module, _, qualname = name.rpartition(".")
         cls = getattr(importlib.import_module(module), qualname)

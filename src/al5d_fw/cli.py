@@ -9,6 +9,8 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from al5d_fw import __version__
+from al5d_fw.failures import COMMAND_FAILURES, EXIT_HEALTH, EXIT_INTERRUPTED, failure_of, fields
+from al5d_fw.failures import EXIT_ERROR as EXIT_ERROR
 
 if TYPE_CHECKING:
     from al5d_fw.link.server import ServeOptions
@@ -291,6 +293,53 @@ def _add_bless(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     add_c_arguments(p)
     p.set_defaults(handler=bless)
+
+
+def _add_batch(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from pathlib import Path
+
+    from al5d_fw.parallel.options import add_parallel_arguments
+    from al5d_fw.user_c.options import add_build_arguments
+
+    def batch(args: argparse.Namespace) -> int:
+        from al5d_fw.scenario.batch import run
+
+        return run(args)
+
+    p = sub.add_parser(
+        "batch",
+        help="run scenarios (and a matrix of configurations) in parallel against their "
+        "goldens; see docs/batch.md",
+        epilog="Exit status 0 when every run equals its golden, 1 when some differ and none "
+        "failed, else the largest of the failed runs' 2 (bad input, no golden), 3 (the "
+        "emulated firmware stopped), 4 (the user's C failed); 6 when a worker was lost twice.",
+    )
+    p.add_argument("scenarios", type=Path, nargs="*", metavar="SCENARIO", help="scenario files")
+    p.add_argument(
+        "--all", action="store_true", help="also every golden/*.toml under the current directory"
+    )
+    p.add_argument(
+        "--matrix",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="run each scenario under every value (repeatable; values add up). The one key: "
+        "config, a fixed-point spec as for run --config, laid over the scenario's own "
+        "configuration ('default' keeps it; KEY= puts a key back to the firmware's). "
+        "A list holding a ';' is split on ';' instead of ',', for specs with commas: "
+        "'config=sine=cmsis-linear,atan=nolerp;default' (one such spec alone: end it with ';')",
+    )
+    add_parallel_arguments(p)
+    p.add_argument("--json", type=Path, metavar="FILE", help="write the JSON report here")
+    p.add_argument(
+        "--traces",
+        type=Path,
+        metavar="DIR",
+        help="keep each run's trace in DIR as <stem>.<configuration>.trace",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_build_arguments(p.add_argument_group("the user's C (c= in a spec)"), cflags=False)
+    p.set_defaults(handler=batch)
 
 
 def _address(text: str) -> tuple[str, int]:
@@ -666,6 +715,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_perfetto(sub)
     _add_run(sub)
     _add_bless(sub)
+    _add_batch(sub)
     _add_serve(sub)
     _add_shim(sub)
     _add_launch(sub)
@@ -677,86 +727,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-EXIT_ERROR = 2
-"""Exit status for bad input: arguments, files, scenarios, a port or a board that fails."""
-EXIT_FIRMWARE = 3
-"""Exit status when the emulated firmware itself stopped (a fault no input reaches)."""
-EXIT_USER_C = 4
-"""Exit status when the user's C failed during a run (crashed, exited, endless loop)."""
-EXIT_HEALTH = 5
-"""Exit status of ``run --fail-on`` when a health monitor crossed its limit."""
-EXIT_INTERRUPTED = 130
-"""Exit status after Ctrl-C (128 + SIGINT); after SIGTERM 143, after SIGHUP 129 (128 + the
-signal, :func:`al5d_fw.interrupt.exit_status`)."""
-EXIT_BROKEN_PIPE = 141
-"""Exit status when the reader of stdout went away (128 + SIGPIPE)."""
-
-Failure = tuple[str, int]
-"""How a command reports an error: the format of its line on stderr (empty: none) and the
-exit status."""
-
-_STOPPED = "al5d-fw: the emulated firmware stopped: {error}"
-FAILURES: dict[str, Failure] = {
-    "al5d_fw.interrupt.Terminated": ("al5d-fw: interrupted ({error})", EXIT_INTERRUPTED),
-    "builtins.KeyboardInterrupt": ("al5d-fw: interrupted", EXIT_INTERRUPTED),
-    "builtins.BrokenPipeError": ("", EXIT_BROKEN_PIPE),
-    "al5d_fw.rtos.calls.KernelAssertError": (_STOPPED, EXIT_FIRMWARE),
-    "al5d_fw.rtos.calls.ZeroTimeLoopError": (_STOPPED, EXIT_FIRMWARE),
-    "al5d_fw.rtos.calls.SchedulerNotRunningError": (_STOPPED, EXIT_FIRMWARE),
-    "al5d_fw.rtos.heap.HeapAssertError": (_STOPPED, EXIT_FIRMWARE),
-    "al5d_fw.user_c.runtime.UserCodeError": ("{command}: {error}", EXIT_USER_C),
-    "al5d_fw.errors.Al5dError": ("{command}: {error}", EXIT_ERROR),
-    "builtins.ValueError": ("{command}: {error}", EXIT_ERROR),
-    "builtins.OSError": ("{command}: {reason}", EXIT_ERROR),
-}
-"""What every command reports for an error, by class (``module.QualName``); an error takes
-the entry of the first class in its MRO that has one, and one not listed is a bug (its
-traceback shows). Names, not classes: this module imports none of those modules (each
-command imports only what it uses, for start-up time). The format's fields: ``command``
-(``al5d-fw NAME``), ``error`` (the message, its first line), ``reason`` (an OSError's
-``file: strerror``), ``strerror``, ``output`` (the command's OUT, else stdout)."""
-
-COMMAND_FAILURES: dict[str, dict[str, Failure]] = {
-    "rtos-replay": {  # the kernel's faults come from the scenario; OSErrors from writing
-        "al5d_fw.rtos.calls.KernelAssertError": ("{command}: configASSERT: {error}", EXIT_ERROR),
-        "al5d_fw.rtos.heap.HeapAssertError": ("{command}: configASSERT: {error}", EXIT_ERROR),
-        "al5d_fw.rtos.calls.ZeroTimeLoopError": ("{command}: {error}", EXIT_ERROR),
-        "builtins.OSError": ("{command}: cannot write {output}: {strerror}", EXIT_ERROR),
-    },
-}
-"""A command's own entries: for the same class they come before :data:`FAILURES`'."""
-
-
-def _one_line(error: BaseException) -> str:
-    """An error's message on one line (a failed compilation's: its first error)."""
-    text = getattr(error, "summary", None) or str(error)
-    return text.splitlines()[0] if text else type(error).__name__
-
-
-def _fields(error: BaseException, args: argparse.Namespace) -> dict[str, object]:
-    """The fields of a :data:`FAILURES` format for ``error`` of the command ``args``."""
-    fields: dict[str, object] = {
-        "command": f"al5d-fw {args.command}",
-        "error": _one_line(error),
-        "output": getattr(args, "out", None) or "stdout",
-    }
-    if isinstance(error, OSError):
-        where = f"{error.filename}: " if error.filename else ""
-        fields["reason"] = f"{where}{error.strerror or error}"
-        fields["strerror"] = error.strerror
-    return fields
-
-
 def report_failure(error: BaseException, args: argparse.Namespace) -> int | None:
     """Report ``error`` of the command ``args`` ran as :data:`FAILURES` says: its line on
     stderr, and its exit status returned; None (nothing printed) for an error not listed."""
-    own = COMMAND_FAILURES.get(args.command, {})
-    for cls in type(error).__mro__:
-        name = f"{cls.__module__}.{cls.__qualname__}"
-        failure = own.get(name) or FAILURES.get(name)
-        if failure is not None:
-            break
-    else:
+    failure = failure_of(error, COMMAND_FAILURES.get(args.command))
+    if failure is None:
         return None
     text, status = failure
     if isinstance(error, KeyboardInterrupt):  # Ctrl-C, SIGTERM, SIGHUP: 128 + the signal
@@ -768,7 +743,8 @@ def report_failure(error: BaseException, args: argparse.Namespace) -> int | None
         # the interpreter's final flush from failing again (Python docs, signal module).
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     if text:
-        print(text.format_map(_fields(error, args)), file=sys.stderr)
+        output = getattr(args, "out", None) or "stdout"
+        print(text.format_map(fields(error, f"al5d-fw {args.command}", output)), file=sys.stderr)
     return status
 
 

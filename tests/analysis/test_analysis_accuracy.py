@@ -37,8 +37,8 @@ def test_vectorised_sweep_equals_the_scalar_comparison(sine: str) -> None:
         (Pose(*map(int, p)) for p in poses),
         PortKinematics(KinematicsConfig(sine=sine)),  # type: ignore[arg-type]
     )
-    sweep = AccuracySweep(VectorKinematics(KinematicsConfig(sine=sine)))  # type: ignore[arg-type]
-    sweep.add(0, poses)
+    sweep = AccuracySweep()
+    sweep.add(VectorKinematics(KinematicsConfig(sine=sine)), 0, poses)  # type: ignore[arg-type]
     assert dict(zip(CLASSES, sweep.classes.tolist(), strict=True)) == {
         k: scalar.classes[k] for k in CLASSES
     }

@@ -18,7 +18,7 @@ from al5d_fw.analysis.sweep import (
     Axis,
     GridError,
     JointSample,
-    chunks,
+    chunk_tasks,
     parse_grid,
     source_from_options,
 )
@@ -121,6 +121,8 @@ def test_joint_sample_is_seeded_and_chunk_independent() -> None:
     assert np.array_equal(sample.poses(CHUNK - 5, CHUNK + 7), whole[CHUNK - 5 : CHUNK + 7])
     assert not np.array_equal(JointSample(100, seed=4).poses(0, 100), whole[:100])
     assert set(whole[:, 3].tolist()) == {0} and set(whole[:, 5].tolist()) == {22}
-    parts = list(chunks(sample, progress=False, chunk=1000))
-    assert [start for start, _ in parts] == list(range(0, sample.size, 1000))
-    assert np.array_equal(np.concatenate([p for _, p in parts]), whole)
+    tasks = chunk_tasks(sample, JointSample.poses, (), chunk=1000)
+    assert [task.args[1] for task in tasks] == list(range(0, sample.size, 1000))
+    assert sum(task.size for task in tasks) == sample.size
+    assert tasks[-1].name == f"chunk {len(tasks)} of {len(tasks)} (poses 131000..{sample.size - 1})"
+    assert np.array_equal(np.concatenate([task.fn(*task.args) for task in tasks]), whole)

@@ -60,7 +60,7 @@ from al5d_fw.analysis.stats import (
     check_output_dir,
     check_output_file,
 )
-from al5d_fw.analysis.sweep import Grid, PoseSource, chunks, source_from_options
+from al5d_fw.analysis.sweep import Grid, PoseSource, chunk_tasks, source_from_options
 from al5d_fw.firmware.common import CENTI, JointAngles, Pose
 from al5d_fw.firmware.fixed_point import (
     DEFAULT_CONFIG,
@@ -70,6 +70,10 @@ from al5d_fw.firmware.fixed_point import (
 from al5d_fw.firmware.kinematic import Kinematics, PortKinematics, Unreachable
 from al5d_fw.firmware.pwm import CALIBRATION
 from al5d_fw.json_file import write_json
+from al5d_fw.parallel import resources
+from al5d_fw.parallel.backend import SERIAL, Backend, Parallel
+from al5d_fw.parallel.options import parallel_from_args
+from al5d_fw.parallel.run import run_tasks
 from al5d_fw.user_c.options import math_from_args
 
 PORT = PortKinematics()
@@ -97,6 +101,7 @@ __all__ = [
     "reference_match_np",
     "run",
     "run_accuracy",
+    "sweep_chunk",
 ]
 
 
@@ -282,9 +287,9 @@ def _text(code: int) -> str:
 class AccuracySweep:
     """Accumulates a sweep chunk by chunk: class and reason counts, mismatches (the port
     and the float64 reference disagree on reachability or its reason), the errors of the
-    compared poses, and the x-z maps of a grid."""
+    compared poses, and the x-z maps of a grid. Sweeps of consecutive pieces of a source
+    fold into one (:meth:`merge`) as if one sweep had added every chunk."""
 
-    vk: VectorKinematics
     maps: XZMaps | None = None
     classes: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(len(CLASSES), np.int64))
     port_reasons: npt.NDArray[np.int64] = field(
@@ -295,10 +300,11 @@ class AccuracySweep:
     comparable: ErrorCollector = field(default_factory=lambda: ErrorCollector(ERRORS))
     limit: ErrorCollector = field(default_factory=lambda: ErrorCollector(ERRORS))
 
-    def add(self, start: int, poses: npt.NDArray[np.int32]) -> None:
-        """Fold in the poses with flat indices start, start + 1, ... (previous q0 = 0); the
-        user's C, if the configuration has its inverse kinematics, works meanwhile."""
-        pending = self.vk.start_inverse(poses, 0)
+    def add(self, vk: VectorKinematics, start: int, poses: npt.NDArray[np.int32]) -> None:
+        """Fold in the poses with flat indices start, start + 1, ... under ``vk`` (previous
+        q0 = 0); the user's C, if the configuration has its inverse kinematics, works
+        meanwhile."""
+        pending = vk.start_inverse(poses, 0)
         ref = inverse_np(poses, 0.0)
         port = pending()
         cls = classify_np(ref)
@@ -309,7 +315,7 @@ class AccuracySweep:
         mismatch = (unreachable & (port.reason != ref.reason)) | (compared & ~port.reachable)
         self._note_mismatches(start, np.flatnonzero(mismatch), port.reason, ref.reason)
         ok = np.flatnonzero(compared & port.reachable)
-        errors = pose_errors(self.vk, poses[ok], port.q[ok], ref.joints[ok])
+        errors = pose_errors(vk, poses[ok], port.q[ok], ref.joints[ok])
         is_comparable = cls[ok] == C_COMPARABLE
         self.comparable.add(start + ok[is_comparable], errors[is_comparable])
         self.limit.add(start + ok[~is_comparable], errors[~is_comparable])
@@ -317,6 +323,17 @@ class AccuracySweep:
             self.maps.add(
                 start, cls, port.reason, mismatch, ok[is_comparable], errors[is_comparable]
             )
+
+    def merge(self, later: AccuracySweep) -> None:
+        """Fold in the sweep of the poses that follow this one's."""
+        self.classes += later.classes
+        self.port_reasons += later.port_reasons
+        self.mismatch_count += later.mismatch_count
+        self.mismatches = (self.mismatches + later.mismatches)[:MISMATCH_EXAMPLES]
+        self.comparable.extend(later.comparable)
+        self.limit.extend(later.limit)
+        if self.maps is not None and later.maps is not None:
+            self.maps.merge(later.maps)
 
     def _note_mismatches(
         self,
@@ -329,6 +346,18 @@ class AccuracySweep:
         room = MISMATCH_EXAMPLES - len(self.mismatches)
         for lane in lanes[: max(room, 0)]:
             self.mismatches.append((start + int(lane), _text(ref[lane]), _text(port[lane])))
+
+
+def sweep_chunk(
+    config: KinematicsConfig, with_maps: bool, source: PoseSource, start: int, stop: int
+) -> AccuracySweep:
+    """The sweep of poses start..stop - 1 of ``source`` under ``config`` (a task of
+    :func:`run_accuracy`; the kinematics stay open in the worker for its next chunk)."""
+    vk = resources.cached(("kinematics", config), lambda: VectorKinematics(config))
+    maps = XZMaps(source, (start, stop)) if with_maps and isinstance(source, Grid) else None
+    sweep = AccuracySweep(maps)
+    sweep.add(vk, start, source.poses(start, stop))
+    return sweep
 
 
 @dataclass(frozen=True)
@@ -412,9 +441,11 @@ def run_accuracy(
     config: KinematicsConfig = DEFAULT_CONFIG,
     with_maps: bool = False,
     progress: bool = True,
+    parallel: Parallel | Backend = SERIAL,
 ) -> tuple[AccuracyReport, XZMaps | None]:
     """Sweep ``source`` under ``config``; the report, and the x-z maps if ``with_maps``
-    (a :class:`~al5d_fw.analysis.sweep.Grid` source only). ValueError before the sweep if
+    (a :class:`~al5d_fw.analysis.sweep.Grid` source only). The chunks run as ``parallel``
+    says (al5d_fw.parallel; the same report whatever it is). ValueError before the sweep if
     the source has more than MAX_ACCURACY_POSES poses or the maps too many cells."""
     if source.size > MAX_ACCURACY_POSES:
         raise ValueError(
@@ -426,10 +457,10 @@ def run_accuracy(
         if not isinstance(source, Grid):
             raise ValueError("maps need a grid source (--grid), not --random")
         maps = XZMaps(source)
-    with VectorKinematics(config) as kinematics:
-        sweep = AccuracySweep(kinematics, maps)
-        for start, poses in chunks(source, progress, desc="accuracy"):
-            sweep.add(start, poses)
+    sweep = AccuracySweep(maps)
+    tasks = chunk_tasks(source, sweep_chunk, (config, with_maps))
+    for part in run_tasks(tasks, parallel, desc="accuracy", unit="pose", progress=progress):
+        sweep.merge(part)
     report = AccuracyReport(
         config=config,
         source=source,
@@ -453,7 +484,10 @@ def run(args: argparse.Namespace) -> int:
         config = with_profile(config, args.fixmath_profile, args.atan_profile)
         source = source_from_options(args.grid, args.random, args.seed)
         _check_outputs(args)
-        report, maps = run_accuracy(source, config, args.maps is not None, not args.no_progress)
+        parallel = parallel_from_args(args)
+        report, maps = run_accuracy(
+            source, config, args.maps is not None, not args.no_progress, parallel
+        )
         sys.stdout.write(report.format())
         if args.out_json is not None:
             write_json(args.out_json, report.to_json())

@@ -37,9 +37,13 @@ import numpy.typing as npt
 
 from al5d_fw.analysis.kinematic_np import REASON_TEXT, VectorKinematics
 from al5d_fw.analysis.stats import check_output_file
-from al5d_fw.analysis.sweep import PoseSource, chunks, source_from_options
+from al5d_fw.analysis.sweep import PoseSource, chunk_tasks, source_from_options
 from al5d_fw.firmware.fixed_point import KinematicsConfig, overlay_config, parse_config, with_c
 from al5d_fw.json_file import write_json
+from al5d_fw.parallel import resources
+from al5d_fw.parallel.backend import SERIAL, Backend, Parallel
+from al5d_fw.parallel.options import parallel_from_args
+from al5d_fw.parallel.run import run_tasks
 from al5d_fw.scenario import load_scenario, run_scenario
 from al5d_fw.trace import DiffResult, diff_traces, pwm_changes
 
@@ -83,10 +87,9 @@ class _Top:
 
 @dataclass
 class CompareSweep:
-    """Accumulates the A/B differences chunk by chunk."""
+    """Accumulates the A/B differences chunk by chunk; sweeps of consecutive pieces of a
+    source fold into one (:meth:`merge`) as if one sweep had added every chunk."""
 
-    a: VectorKinematics
-    b: VectorKinematics
     examples: int = 10
     poses: int = 0
     reachable_a: int = 0
@@ -106,15 +109,17 @@ class CompareSweep:
     def __post_init__(self) -> None:
         self.largest = _Top(self.examples)
 
-    def add(self, start: int, poses: npt.NDArray[np.int32]) -> None:
-        """Fold in the poses with flat indices start, start + 1, ..."""
-        ra, rb = self.a.inverse(poses, 0), self.b.inverse(poses, 0)
+    def add(
+        self, a: VectorKinematics, b: VectorKinematics, start: int, poses: npt.NDArray[np.int32]
+    ) -> None:
+        """Fold in the poses with flat indices start, start + 1, ... under A and B."""
+        ra, rb = a.inverse(poses, 0), b.inverse(poses, 0)
         self.poses += len(poses)
         self.reachable_a += int(np.count_nonzero(ra.reachable))
         self.reachable_b += int(np.count_nonzero(rb.reachable))
         both = np.flatnonzero(ra.reachable & rb.reachable)
         self.both += len(both)
-        delta = np.abs(self.b.matches(rb.q[both]) - self.a.matches(ra.q[both])).astype(np.int64)
+        delta = np.abs(b.matches(rb.q[both]) - a.matches(ra.q[both])).astype(np.int64)
         self.channel_changed += np.count_nonzero(delta, axis=0)
         if len(both):
             self.channel_max = np.maximum(self.channel_max, delta.max(axis=0))
@@ -132,6 +137,38 @@ class CompareSweep:
             self.transitions[(int(pair) // 16, int(pair) % 16)] += int(count)
         room = max(self.examples - len(self.crossings), 0)
         self.crossings += [start + int(i) for i in crossed[:room]]
+
+    def merge(self, later: CompareSweep) -> None:
+        """Fold in the sweep of the poses that follow this one's."""
+        self.poses += later.poses
+        self.reachable_a += later.reachable_a
+        self.reachable_b += later.reachable_b
+        self.both += later.both
+        self.changed += later.changed
+        self.channel_changed += later.channel_changed
+        self.channel_max = np.maximum(self.channel_max, later.channel_max)
+        self.channel_sum += later.channel_sum
+        self.histogram += later.histogram
+        self.transitions.update(later.transitions)
+        self.largest.add(later.largest.keys, later.largest.flat)
+        self.crossings = (self.crossings + later.crossings)[: self.examples]
+
+
+def compare_chunk(
+    a: KinematicsConfig,
+    b: KinematicsConfig,
+    examples: int,
+    source: PoseSource,
+    start: int,
+    stop: int,
+) -> CompareSweep:
+    """The A/B sweep of poses start..stop - 1 of ``source`` (a task of :func:`run_compare`;
+    both kinematics stay open in the worker for its next chunk)."""
+    kin_a = resources.cached(("kinematics", a), lambda: VectorKinematics(a))
+    kin_b = resources.cached(("kinematics", b), lambda: VectorKinematics(b))
+    sweep = CompareSweep(examples)
+    sweep.add(kin_a, kin_b, start, source.poses(start, stop))
+    return sweep
 
 
 @dataclass(frozen=True)
@@ -237,15 +274,20 @@ def run_compare(
     b: KinematicsConfig,
     examples: int = 10,
     progress: bool = True,
+    parallel: Parallel | Backend = SERIAL,
 ) -> CompareReport:
-    """Sweep ``source`` under both configurations (their C, if any, in child processes
-    that end with the sweep)."""
-    with VectorKinematics(a) as kin_a, VectorKinematics(b) as kin_b:
-        sweep = CompareSweep(kin_a, kin_b, examples)
-        for start, poses in chunks(source, progress, desc="compare"):
-            sweep.add(start, poses)
-        listed = [*(int(i) for i in sweep.largest.flat), *sweep.crossings]
-        answers = {flat: outcomes(source, flat, kin_a, kin_b) for flat in listed}
+    """Sweep ``source`` under both configurations, the chunks as ``parallel`` says
+    (al5d_fw.parallel; the same report whatever it is); their C, if any, runs in child
+    processes that end with the sweep."""
+    sweep = CompareSweep(examples)
+    tasks = chunk_tasks(source, compare_chunk, (a, b, examples))
+    for part in run_tasks(tasks, parallel, desc="compare", unit="pose", progress=progress):
+        sweep.merge(part)
+    listed = [*(int(i) for i in sweep.largest.flat), *sweep.crossings]
+    answers: dict[int, dict[str, Any]] = {}
+    if listed:
+        with VectorKinematics(a) as kin_a, VectorKinematics(b) as kin_b:
+            answers = {flat: outcomes(source, flat, kin_a, kin_b) for flat in listed}
     return CompareReport(a, b, source, sweep, answers)
 
 
@@ -347,6 +389,8 @@ def _check_distinct(scenario: Path, traces: tuple[Path | None, Path | None]) -> 
 def _run_scenario_mode(args: argparse.Namespace) -> int:
     if args.grid or args.random or args.out_json is not None:
         raise ValueError("--scenario compares traces: --grid, --random and --out-json do not apply")
+    if args.jobs is not None or args.dask is not None:
+        raise ValueError("--scenario runs two scenarios here: --jobs and --dask apply to sweeps")
     result = compare_scenario(
         args.scenario,
         args.a,
@@ -376,7 +420,8 @@ def run(args: argparse.Namespace) -> int:
         source = source_from_options(args.grid, args.random, args.seed)
         if args.out_json is not None:
             check_output_file(args.out_json, "--out-json")
-        report = run_compare(source, a, b, args.examples, not args.no_progress)
+        parallel = parallel_from_args(args)
+        report = run_compare(source, a, b, args.examples, not args.no_progress, parallel)
         sys.stdout.write(report.format())
         if args.out_json is not None:
             write_json(args.out_json, report.to_json())

@@ -68,9 +68,10 @@ def require_matplotlib() -> None:
 class XZMaps:
     """Per-(x, z) cell accumulators of one grid sweep, rendered by :meth:`render`."""
 
-    def __init__(self, grid: Grid) -> None:
-        """Empty accumulators for ``grid``; ValueError if it has more than MAX_MAP_CELLS
-        (x, z) cells."""
+    def __init__(self, grid: Grid, poses: tuple[int, int] | None = None) -> None:
+        """Empty accumulators for ``grid``, or for the cells that the poses with flat
+        indices in ``poses`` (start, stop) fall in (a chunk's part, :meth:`merge` folds it
+        into the whole); ValueError if the grid has more than MAX_MAP_CELLS (x, z) cells."""
         self.grid = grid
         self.nx, self.nz = grid.shape[0], grid.shape[2]
         cells = self.nx * self.nz
@@ -79,14 +80,27 @@ class XZMaps:
                 f"--maps: {self.nx} x values times {self.nz} z values are {cells} cells, more "
                 f"than the {MAX_MAP_CELLS} a map takes; use a coarser x or z step"
             )
-        self.class_counts = np.zeros((N_CLASSES, cells), dtype=np.int64)
-        self.mismatches = np.zeros(cells, dtype=np.int64)
-        self.reason_counts = np.zeros((len(REASON_TEXT), cells), dtype=np.int64)
-        self.max_error = np.full((len(MAPPED) + 1, cells), -np.inf)
+        self.first, last = 0, cells
+        if poses is not None:  # x is the slowest axis: the chunk's cells are x rows
+            rows = grid.index(np.array([poses[0], poses[1] - 1], dtype=np.int64))[0]
+            self.first, last = int(rows[0]) * self.nz, (int(rows[1]) + 1) * self.nz
+        size = last - self.first
+        self.class_counts = np.zeros((N_CLASSES, size), dtype=np.int64)
+        self.mismatches = np.zeros(size, dtype=np.int64)
+        self.reason_counts = np.zeros((len(REASON_TEXT), size), dtype=np.int64)
+        self.max_error = np.full((len(MAPPED) + 1, size), -np.inf)
 
     def _cells(self, flat: npt.NDArray[np.int64]) -> npt.NDArray[np.intp]:
         idx = self.grid.index(flat)
-        return idx[0] * self.nz + idx[2]
+        return idx[0] * self.nz + idx[2] - self.first
+
+    def merge(self, part: XZMaps) -> None:
+        """Fold in a part's accumulators (:meth:`__init__` with ``poses``)."""
+        cells = slice(part.first - self.first, part.first - self.first + part.mismatches.size)
+        self.class_counts[:, cells] += part.class_counts
+        self.reason_counts[:, cells] += part.reason_counts
+        self.mismatches[cells] += part.mismatches
+        np.maximum(self.max_error[:, cells], part.max_error, out=self.max_error[:, cells])
 
     def add(
         self,
@@ -103,8 +117,7 @@ class XZMaps:
         cells = self._cells(np.arange(start, start + len(classes), dtype=np.int64))
         self.class_counts += self._count(classes, cells, N_CLASSES)
         self.reason_counts += self._count(port_reasons, cells, len(REASON_TEXT))
-        size = self.nx * self.nz
-        self.mismatches += np.bincount(cells[mismatch], minlength=size)
+        self.mismatches += np.bincount(cells[mismatch], minlength=self.mismatches.size)
         compared = cells[lanes]
         for row, (_, column, _) in enumerate((*MAPPED, END_EFFECTOR)):
             np.maximum.at(self.max_error[row], compared, errors[:, column])
@@ -113,7 +126,7 @@ class XZMaps:
         self, codes: npt.NDArray[np.int8], cells: npt.NDArray[np.intp], kinds: int
     ) -> npt.NDArray[np.int64]:
         """(kinds, cells) counts of the codes per cell."""
-        size = self.nx * self.nz
+        size = self.mismatches.size
         flat = codes.astype(np.intp) * size + cells
         return np.bincount(flat, minlength=kinds * size).reshape(kinds, size)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from al5d_fw.parallel.options import add_parallel_arguments
 from al5d_fw.user_c.options import CONFIG_HELP, add_build_arguments, add_c_arguments
 
 GRID_HELP = (
@@ -34,6 +35,7 @@ def _add_source(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=1756, help="seed of --random (default 1756)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_parallel_arguments(parser.add_argument_group("parallel sweep (docs/parallel.md)"))
 
 
 def add_accuracy_arguments(parser: argparse.ArgumentParser) -> None:

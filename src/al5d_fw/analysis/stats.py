@@ -24,27 +24,37 @@ WORST = 5
 @dataclass
 class ErrorCollector:
     """Errors of several quantities (``names``) of the same poses, appended per chunk with
-    the poses' flat indices."""
+    the poses' flat indices; kept one contiguous row per quantity (the summaries read each
+    quantity on its own)."""
 
     names: tuple[str, ...]
-    values: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    rows: list[npt.NDArray[np.float64]] = field(default_factory=list)
     indices: list[npt.NDArray[np.int64]] = field(default_factory=list)
 
     def add(self, indices: npt.NDArray[np.integer], columns: npt.NDArray[np.floating]) -> None:
         """Append the errors ``columns`` (n, len(names)) of the poses at flat ``indices``."""
-        self.values.append(np.asarray(columns, dtype=np.float64).reshape(-1, len(self.names)))
+        values = np.asarray(columns, dtype=np.float64).reshape(-1, len(self.names))
+        self.rows.append(np.ascontiguousarray(values.T))
         self.indices.append(np.asarray(indices, dtype=np.int64))
 
-    def arrays(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-        """All errors (n, len(names)) and their flat indices, in the order added."""
-        if not self.values:
-            return np.zeros((0, len(self.names))), np.zeros(0, dtype=np.int64)
-        return np.concatenate(self.values), np.concatenate(self.indices)
+    def extend(self, later: ErrorCollector) -> None:
+        """Append the errors another collector holds (of the poses after these)."""
+        self.rows += later.rows
+        self.indices += later.indices
+
+    def row(self, k: int) -> npt.NDArray[np.float64]:
+        """Every error of quantity ``k``, in the order added."""
+        return np.concatenate([rows[k] for rows in self.rows]) if self.rows else np.zeros(0)
+
+    def flat(self) -> npt.NDArray[np.int64]:
+        """The flat indices of the errors' poses, in the order added."""
+        return np.concatenate(self.indices) if self.indices else np.zeros(0, dtype=np.int64)
 
     def summaries(self, worst: int = WORST) -> dict[str, ErrorStats]:
-        """:func:`summarise` of every quantity, by name."""
-        values, indices = self.arrays()
-        return {name: summarise(values[:, k], indices, worst) for k, name in enumerate(self.names)}
+        """:func:`summarise` of every quantity, by name (one quantity's errors gathered at
+        a time)."""
+        indices = self.flat()
+        return {name: summarise(self.row(k), indices, worst) for k, name in enumerate(self.names)}
 
 
 @dataclass(frozen=True)
@@ -75,7 +85,7 @@ def summarise(
     """The statistics of ``values`` (zeros when empty); worst cases by flat ``indices``."""
     if values.size == 0:
         return ErrorStats(0, 0.0, 0.0, tuple((p, 0.0) for p in PERCENTILES), ())
-    order = np.lexsort((indices, -values))[:worst]
+    order = _worst(values, indices, worst)
     levels = np.percentile(values, PERCENTILES)
     return ErrorStats(
         count=int(values.size),
@@ -84,6 +94,20 @@ def summarise(
         percentiles=tuple((p, float(v)) for p, v in zip(PERCENTILES, levels, strict=True)),
         worst=tuple((int(indices[i]), float(values[i])) for i in order),
     )
+
+
+def _worst(
+    values: npt.NDArray[np.float64], indices: npt.NDArray[np.int64], count: int
+) -> npt.NDArray[np.intp]:
+    """Positions of the ``count`` largest values, largest first, ties to the lower index:
+    sorted among the values at least the count-th largest (a partition, not a full sort)."""
+    if 0 < count < values.size:
+        threshold = np.partition(values, values.size - count)[values.size - count]
+        lanes = np.flatnonzero(values >= threshold)
+    else:
+        lanes = np.arange(values.size)
+    order: npt.NDArray[np.intp] = lanes[np.lexsort((indices[lanes], -values[lanes]))][:count]
+    return order
 
 
 def _pct_key(p: float) -> str:

@@ -1,9 +1,9 @@
 """Pose sources for workspace sweeps: Cartesian grids and seeded joint-space samples.
 
 A source hands out (n, 6) int32 XYZABG poses (int16 mm and degrees, the wire's values) by
-flat index, so a sweep runs chunk by chunk in flat memory (:func:`chunks`), shows progress
-on stderr (tqdm; off when stderr is not a terminal) and gives the same poses in the same
-order on every run.
+flat index, so a sweep runs chunk by chunk in flat memory, one task per chunk
+(:func:`chunk_tasks`, run by al5d_fw.parallel in this process or in workers), and gives
+the same poses in the same order on every run.
 
 Grid spec (``--grid``): comma-separated ``AXIS=START:STOP:STEP`` (STOP included when the
 steps land on it) or ``AXIS=VALUE``, axes ``x``, ``y``, ``z`` (mm), ``alpha``, ``beta``
@@ -15,18 +15,19 @@ order is row-major over x, y, z, alpha, beta, grip (grip fastest). A grid holds 
 from __future__ import annotations
 
 import math
-import sys
-from collections.abc import Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from typing import Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 import numpy.typing as npt
-from tqdm import tqdm
 
 from al5d_fw.analysis.reference import JOINT_RANGES_DEG, forward_np
 from al5d_fw.errors import Al5dError
+from al5d_fw.parallel.task import Task
+
+R = TypeVar("R")
 
 Int32Array = npt.NDArray[np.int32]
 
@@ -232,20 +233,18 @@ def source_from_options(grid: str | None, random: int, seed: int) -> PoseSource:
     return JointSample(random, seed) if random else parse_grid(grid or "")
 
 
-def chunks(
-    source: PoseSource, progress: bool = True, desc: str = "poses", chunk: int = CHUNK
-) -> Iterator[tuple[int, Int32Array]]:
-    """(first flat index, poses) of consecutive chunks; a tqdm bar on stderr if ``progress``
-    and stderr is a terminal."""
-    with tqdm(
-        total=source.size,
-        unit="pose",
-        unit_scale=True,
-        desc=desc,
-        file=sys.stderr,
-        disable=None if progress else True,
-    ) as bar:
-        for start in range(0, source.size, chunk):
-            stop = min(start + chunk, source.size)
-            yield start, source.poses(start, stop)
-            bar.update(stop - start)
+def chunk_tasks(
+    source: PoseSource, fn: Callable[..., R], args: tuple[Any, ...], chunk: int = CHUNK
+) -> list[Task[R]]:
+    """One task per chunk of ``source``: ``fn(*args, source, start, stop)``, named by its
+    place (``chunk 3 of 37 (poses 262144..393215)``), sized in poses."""
+    bounds = [(start, min(start + chunk, source.size)) for start in range(0, source.size, chunk)]
+    return [
+        Task(
+            f"chunk {number} of {len(bounds)} (poses {start}..{stop - 1})",
+            fn,
+            (*args, source, start, stop),
+            stop - start,
+        )
+        for number, (start, stop) in enumerate(bounds, 1)
+    ]

@@ -15,24 +15,20 @@ imports what it takes (subprocess, sockets, the shared file, numpy).
 from __future__ import annotations
 
 import contextlib
-import os
 import pickle
-import signal
-import socket
 import subprocess
-import sys
 import threading
 import weakref
 from collections.abc import Callable, Collection
 from multiprocessing.connection import Connection
-from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 import numpy as np
 
-import al5d_fw
+from al5d_fw import python_child
 from al5d_fw.firmware.fixed_point import DEFAULT_CONFIG, ConfigError, KinematicsConfig
+from al5d_fw.python_child import exit_text
 from al5d_fw.user_c.build import BuildError, Library, build
 from al5d_fw.user_c.names import (
     FK,
@@ -50,18 +46,6 @@ from al5d_fw.user_c.worker import Setup
 
 STARTUP_TIMEOUT_S = 60.0
 """Seconds a child may take to start and load the libraries."""
-
-
-def exit_text(code: int | None) -> str:
-    """A child's end as text: ``crashed (SIGSEGV)``, ``exited (status 3)``."""
-    if code is not None and code < 0:
-        try:
-            return f"crashed ({signal.Signals(-code).name})"
-        except ValueError:
-            return f"crashed (signal {-code})"
-    if code is not None and code > 0xFFFF:  # a Windows exception code, e.g. 0xC0000005
-        return f"crashed (exit code 0x{code:08X})"
-    return f"exited (status {code})"
 
 
 class ChildProcess:
@@ -94,25 +78,9 @@ class ChildProcess:
         """Start the child; the names of crosscheck.h the library defines (BuildError if it
         does not load, UserCodeError if the child dies or stalls while loading)."""
         self._shared = Shared.create()
-        parent, child = socket.socketpair()
-        command = [sys.executable, "-m", "al5d_fw.user_c.worker"]
-        options: dict[str, Any] = {"stdin": subprocess.PIPE, "stdout": _stderr(), "env": _env()}
-        if sys.platform == "win32":
-            process = subprocess.Popen([*command, "share"], **options)
-            shared = child.share(process.pid)
-        else:
-            process = subprocess.Popen(
-                [*command, str(child.fileno())], pass_fds=(child.fileno(),), **options
-            )
-            shared = b""
-        child.close()
-        self._process, self._conn = process, Connection(parent.detach())
         config = pickle.dumps(self.config)
         setup = Setup(self.library.user, self.library.driver, config, self._shared.path)
-        assert process.stdin is not None
-        with contextlib.suppress(OSError):
-            process.stdin.write(pickle.dumps((shared, setup)))
-            process.stdin.close()
+        self._process, self._conn = python_child.start("al5d_fw.user_c.worker", setup)
         kind, value = self._receive(timeout, "loading the library")
         if kind == "error":
             self.close()
@@ -208,31 +176,7 @@ class ChildProcess:
         if self._shared is not None:
             self._shared.close()
         self._process = self._conn = self._shared = None
-        threading.Thread(target=_reap, args=(process,), daemon=True).start()
-
-
-def _reap(process: subprocess.Popen[bytes]) -> None:
-    """Wait for a child that was asked to quit; kill it if it has not within a second."""
-    try:
-        process.wait(1.0)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-
-
-def _stderr() -> int | None:
-    """This process's stderr as a file descriptor for the child's stdout (None: inherit)."""
-    try:
-        return sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):
-        return None
-
-
-def _env() -> dict[str, str]:
-    """The child's environment: ours, with this al5d_fw first on its module path."""
-    root = str(Path(al5d_fw.__file__).resolve().parent.parent)
-    path = os.environ.get("PYTHONPATH", "")
-    return {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, path) if p)}
+        python_child.reap_later(process)
 
 
 def _close_child(child: ChildProcess) -> None:

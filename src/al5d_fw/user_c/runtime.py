@@ -27,11 +27,11 @@ from al5d_fw.mcu.clocking import CCLK_HZ
 from al5d_fw.user_c.names import IK, PWM, forward_routines, inverse_routines
 
 if TYPE_CHECKING:
+    from al5d_fw.python_child import exit_text as exit_text
     from al5d_fw.user_c.child import STARTUP_TIMEOUT_S as STARTUP_TIMEOUT_S
     from al5d_fw.user_c.child import ChildProcess as ChildProcess
     from al5d_fw.user_c.child import UserCode as UserCode
     from al5d_fw.user_c.child import check_used as check_used
-    from al5d_fw.user_c.child import exit_text as exit_text
 
 Failure = Literal["crashed", "timeout", "refused"]
 """How the user's C failed: its process ended (a signal, ``exit()``), it did not return

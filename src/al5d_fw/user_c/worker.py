@@ -34,8 +34,6 @@ import ctypes
 import os
 import pickle
 import shutil
-import signal
-import socket
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -46,14 +44,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from al5d_fw import python_child
 from al5d_fw.user_c.names import NAMES
 from al5d_fw.user_c.shared import DATA_OFFSET, ArrayRef, Shared
 
 if TYPE_CHECKING:
     from al5d_fw.user_c.calls import FirmwareCalls
-
-PR_SET_PDEATHSIG = 1
-"""prctl option (linux/prctl.h): the signal this process gets when its parent exits."""
 
 I16 = npt.NDArray[np.int16]
 I32 = npt.NDArray[np.int32]
@@ -184,14 +180,6 @@ class Loaded:
         return self._firmware
 
 
-def _follow_the_parent() -> None:
-    """Leave Ctrl-C to the parent (it ends this child); on Linux, also die with it, so a
-    user's endless loop never outlives a killed ``al5d-fw``."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-
-
 class _Session:
     """The child's state: the current load of the libraries and the request table."""
 
@@ -241,7 +229,7 @@ def serve(
 ) -> None:
     """The child's main loop (module docstring): load both libraries, then answer calls
     until told to stop or the parent is gone."""
-    _follow_the_parent()
+    python_child.follow_the_parent()
     try:
         session = _Session(user_lib, driver_lib, config, shared)
     except OSError as error:
@@ -292,11 +280,7 @@ def main(argv: list[str]) -> None:
     ``... share`` (Windows: the socket comes shared on stdin): the pickled ``(shared bytes,
     Setup)`` on stdin, then :func:`serve`. The user's printing goes to stdout, which the
     parent points at its stderr."""
-    shared, setup = pickle.loads(sys.stdin.buffer.read())
-    if sys.platform == "win32":
-        conn = Connection(socket.fromshare(shared).detach())
-    else:
-        conn = Connection(int(argv[0]))
+    conn, setup = python_child.connect(argv)
     shared = Shared(setup.shared)
     try:
         serve(conn, setup.user_lib, setup.driver_lib, setup.config, shared)
