@@ -19,7 +19,7 @@ from al5d_fw.analysis.accuracy import run_accuracy
 from al5d_fw.analysis.compare import run_compare
 from al5d_fw.analysis.sweep import CHUNK, JointSample, parse_grid
 from al5d_fw.cli import main
-from al5d_fw.firmware.fixed_point import parse_config
+from al5d_fw.firmware.fixed_point import parse_config, with_c
 from al5d_fw.parallel.backend import Parallel
 from al5d_fw.parallel.dask_cluster import DaskCluster
 from al5d_fw.parallel.processes import ProcessPool
@@ -228,3 +228,12 @@ def test_json_reports_name_no_back_end(tmp_path: Path) -> None:
     out = tmp_path / "r.json"
     assert main(["accuracy", "--grid", "x=0", "--no-progress", "--out-json", str(out)]) == 0
     assert "jobs" not in json.loads(out.read_text())
+
+
+def test_the_users_c_in_every_worker_gives_the_serial_report() -> None:
+    twin = Path(__file__).resolve().parents[1] / "c_twin"
+    config = with_c(parse_config(""), (twin / "al5d_fixmath.c", twin / "al5d_kinematic.c"))
+    serial, _ = run_accuracy(GRID, config, progress=False)
+    pooled, _ = run_accuracy(GRID, config, progress=False, parallel=Parallel(2))
+    assert pooled.to_json() == serial.to_json()
+    assert serial.config.uses_c and serial.to_json()["config"].endswith("al5d_kinematic.c")
