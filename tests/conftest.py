@@ -80,10 +80,12 @@ def fed_fifo(tmp_path: Path) -> Iterator[FedFifo]:
         thread.join(5)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def dask_cluster() -> Iterator[DaskCluster]:
-    """One open ``--dask local`` cluster of 2 workers for the session (about 1.5 s to start);
-    its lost-worker notes collect in ``notes``."""
+    """An open ``--dask local`` cluster of 2 workers for the module's tests (about 1.5 s to
+    start); its lost-worker notes collect in ``notes``. Per module, not per session: once, in
+    CI, a session-wide cluster's client found its event loop closed when it was stopped at
+    the end of the run (cause not found; not seen with a cluster per module)."""
     from al5d_fw.parallel.dask_cluster import DaskCluster
 
     notes: list[str] = []
