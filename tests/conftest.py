@@ -11,10 +11,12 @@ from typing import TYPE_CHECKING
 
 import pytest
 
-# Helper modules of the C twin live in tests/c_twin/ (no __init__.py in tests).
-_C_TWIN_DIR = Path(__file__).resolve().parent / "c_twin"
-if str(_C_TWIN_DIR) not in sys.path:
-    sys.path.insert(0, str(_C_TWIN_DIR))
+# Helper modules of the C twin live in tests/c_twin/, those every folder's tests share in
+# tests/support/ (no __init__.py in tests).
+for _helpers in ("c_twin", "support"):
+    _dir = str(Path(__file__).resolve().parent / _helpers)
+    if _dir not in sys.path:
+        sys.path.insert(0, _dir)
 
 from twin_build import CTwin, CTwinBuildError, build_twin  # noqa: E402
 

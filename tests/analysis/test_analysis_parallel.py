@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from waits import reaped, wait_until
 
 from al5d_fw.analysis.accuracy import run_accuracy
 from al5d_fw.analysis.compare import run_compare
@@ -27,8 +28,9 @@ from al5d_fw.parallel.processes import ProcessPool
 GRID = parse_grid("x=-450:450:15,y=-450:450:15,z=-360:500:40,beta=-90:90:30")
 """4 chunks of poses, 61 x 61 x 22 x 7."""
 BIG_GRID = "x=-450:450:5"
-"""The default grid at 5 mm in x: 19 chunks, about 1 s a run on one core."""
+"""The default grid at 5 mm in x: 72 chunks, about 4 s a run on one core."""
 TIMEOUT_S = 120
+"""Wall seconds a sweep command may take (a loaded CI machine)."""
 
 
 def test_the_grid_has_several_chunks() -> None:
@@ -111,11 +113,13 @@ def _workers(parent: int) -> list[int]:
 
 
 def _wait_for_workers(process: subprocess.Popen[str], count: int) -> list[int]:
-    deadline = time.monotonic() + TIMEOUT_S
-    while len(workers := _workers(process.pid)) < count:
-        assert process.poll() is None and time.monotonic() < deadline
-        time.sleep(0.01)
-    return workers
+    """The pids of ``process``'s first ``count`` pool workers, once they are there."""
+    wait_until(
+        lambda: process.poll() is not None or len(_workers(process.pid)) >= count,
+        f"{count} workers",
+    )
+    assert process.poll() is None, "the sweep ended before its workers showed"
+    return _workers(process.pid)[:count]
 
 
 def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path: Path) -> None:
@@ -132,10 +136,11 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
-    victim = _wait_for_workers(process, 2)[0]
-    time.sleep(0.3)  # at work on its first chunk
-    os.kill(victim, signal.SIGKILL)
-    out, err = process.communicate(timeout=TIMEOUT_S)
+    with reaped(process):
+        victim = _wait_for_workers(process, 2)[0]
+        time.sleep(0.3)  # at work on its first chunk
+        os.kill(victim, signal.SIGKILL)
+        out, err = process.communicate(timeout=TIMEOUT_S)
     assert process.returncode == 0, err
     assert "its worker crashed (SIGKILL); running it again" in err
     assert out == done.stdout
@@ -149,19 +154,19 @@ def test_ctrl_c_stops_the_sweep_and_its_workers() -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
-    workers = _wait_for_workers(process, 2)
-    time.sleep(0.3)
-    for pid in workers:  # Ctrl-C reaches the whole process group: the workers ignore it
-        os.kill(pid, signal.SIGINT)
-    os.kill(process.pid, signal.SIGINT)
-    out, err = process.communicate(timeout=TIMEOUT_S)
+    with reaped(process):
+        workers = _wait_for_workers(process, 2)
+        time.sleep(0.3)
+        for pid in workers:  # Ctrl-C reaches the whole process group: the workers ignore it
+            os.kill(pid, signal.SIGINT)
+        os.kill(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=TIMEOUT_S)
     assert process.returncode == 130
     assert err.strip().splitlines()[-1] == "al5d-fw: interrupted"
     assert out == ""
-    deadline = time.monotonic() + 5
-    while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not any(Path(f"/proc/{pid}").exists() for pid in workers)
+    wait_until(
+        lambda: not any(Path(f"/proc/{pid}").exists() for pid in workers), "the workers to end", 5
+    )
 
 
 def test_dask_without_the_extra_is_one_line_naming_it() -> None:

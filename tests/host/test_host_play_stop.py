@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from host_live import quiet, started, tcp_url
+from waits import reaped
 
 from al5d_fw.link.server import ServeOptions
 
@@ -37,7 +38,7 @@ def test_a_stop_signal_stops_the_run_with_startpos(
             text=True,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )
-        try:
+        with reaped(process):
             assert process.stderr is not None
             shown = ""
             while "pass 1" not in shown:  # the progress bar: the run is under way
@@ -46,10 +47,6 @@ def test_a_stop_signal_stops_the_run_with_startpos(
                 shown += char
             process.send_signal(signum)
             out, err = process.communicate(timeout=30)
-        finally:
-            if process.poll() is None:
-                process.kill()
-                process.communicate()
     assert process.returncode == status, shown + err
     assert out == "stopped: STARTPOS sent, the arm goes to the start position\n"
     assert "Traceback" not in err

@@ -16,6 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import serial
+from waits import TIMEOUT_S as TIMEOUT_S
+from waits import wait_until as wait_until
 
 from al5d_fw.board import Board, ms
 from al5d_fw.link import ServeOptions, Server
@@ -32,20 +34,9 @@ from al5d_fw.protocol import (
 
 SPEED = 5.0
 """Virtual seconds per wall second in the tests (a reply takes ~1 ms of wall time)."""
-TIMEOUT_S = 20.0
-"""Generous wall-clock limit for anything a test waits for (a loaded CI machine)."""
 REPLY_TIMEOUT_S = 10.0
 QUIET_S = 0.1
 """Wall seconds of listening that show no byte follows a reply (0.5 s of virtual time)."""
-
-
-def wait_until(condition: Callable[[], bool], what: str, timeout: float = TIMEOUT_S) -> None:
-    """Poll ``condition`` every 10 ms; fail the test after ``timeout`` seconds."""
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.01)
 
 
 def settle(server: Server, quiet_cycles: int = ms(500)) -> None:

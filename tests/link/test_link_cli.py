@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from link_helpers import TIMEOUT_S, open_client, power_on, request
+from waits import reaped
 
 from al5d_fw.cli import main
 from al5d_fw.protocol import Command, FreeHeap, MessageId
@@ -35,7 +36,7 @@ def test_serve_prints_the_pty_serves_and_stops_on_sigint(tmp_path: Path) -> None
         stderr=subprocess.PIPE,
         text=True,
     )
-    try:
+    with reaped(process):
         line = _first_line(process)
         assert line.startswith("pty /dev/") and line.endswith(f"(link {link})")
         assert os.readlink(link) == line.split()[1]
@@ -44,10 +45,6 @@ def test_serve_prints_the_pty_serves_and_stops_on_sigint(tmp_path: Path) -> None
             assert request(port, Command(MessageId.QFREEHEAP), MessageId.FREEHEAP) == FreeHeap(3008)
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=TIMEOUT_S)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
     assert process.returncode == 0, err
     assert "Traceback" not in err
     assert "virtual time" in out and "host -> board: 6 bytes" in out
@@ -126,12 +123,8 @@ def test_unusable_outputs_are_refused_at_the_start(
     directory.mkdir()
     path = tmp_path / target
     process = _serve(option, str(path))
-    try:
+    with reaped(process):
         _, err = process.communicate(timeout=TIMEOUT_S)  # a serving process would not end
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
     assert process.returncode == 2
     assert err.startswith(f"al5d-fw serve: {option} {path}: {message}") and err.count("\n") == 1
     assert list(tmp_path.rglob("*")) == [directory]  # nothing written, no temporary file
@@ -141,15 +134,11 @@ def test_unusable_outputs_are_refused_at_the_start(
 def test_a_recording_that_cannot_be_written_at_the_stop_is_one_line(tmp_path: Path) -> None:
     record = tmp_path / "session.toml"
     process = _serve("--record", str(record), "--speed", "5")
-    try:
+    with reaped(process):
         assert _first_line(process).startswith("tcp 127.0.0.1:")
         record.mkdir()  # the target has become a directory meanwhile
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=TIMEOUT_S)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
     assert process.returncode == 2, err
     assert "Traceback" not in err
     assert [line for line in err.splitlines() if "--record" in line] == [

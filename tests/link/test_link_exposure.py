@@ -15,6 +15,7 @@ from dataclasses import replace
 
 import pytest
 from link_helpers import TIMEOUT_S, serving, tcp_options
+from waits import reaped
 
 from al5d_fw.link.tcp import is_loopback
 
@@ -40,7 +41,7 @@ def _serve_until_sigint(*arguments: str) -> tuple[list[str], str, str]:
     command = [sys.executable, "-m", "al5d_fw", "serve", "--speed", "5", *arguments]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     count = sum(argument.startswith("--") and argument != "--speed" for argument in arguments)
-    try:
+    with reaped(process):
         assert process.stdout is not None
         ready, _, _ = select.select([process.stdout], [], [], TIMEOUT_S)
         assert ready, "serve printed no endpoint"
@@ -50,10 +51,6 @@ def _serve_until_sigint(*arguments: str) -> tuple[list[str], str, str]:
         at_start = _available(process.stderr.fileno())
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=TIMEOUT_S)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
     assert process.returncode == 0, err
     return endpoints, out, at_start
 

@@ -20,10 +20,12 @@ from typing import Any
 
 import pytest
 from link_helpers import SPEED, TIMEOUT_S, run_unprivileged, serving
+from waits import reaped
 
 from al5d_fw.link import ServeError, ServeOptions, Server
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="pseudo-terminals are POSIX")
+
 
 def _pty(**changes: Any) -> ServeOptions:
     return replace(ServeOptions(pty=True, speed=SPEED), **changes)
@@ -191,12 +193,8 @@ def _serve(*arguments: str) -> Iterator[subprocess.Popen[str]]:
         stderr=subprocess.PIPE,
         text=True,
     )
-    try:
+    with reaped(process):
         yield process
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
 
 
 SIGNALS = [signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", signal.SIGTERM)]

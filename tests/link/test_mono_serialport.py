@@ -30,6 +30,7 @@ from pathlib import Path
 
 import pytest
 from link_helpers import SPEED, TIMEOUT_S, serving
+from waits import reaped
 
 from al5d_fw.board import Board, ms
 from al5d_fw.host.client import TaskRow, parse_task_list
@@ -239,19 +240,17 @@ def test_get_port_names_lists_a_dev_link_that_serve_removes(
     command = [sys.executable, "-m", "al5d_fw", "serve", "--link", str(link), "--speed", str(SPEED)]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        assert process.stdout is not None
-        ready, _, _ = select.select([process.stdout], [], [], TIMEOUT_S)
-        assert ready, "serve printed nothing"
-        first = process.stdout.readline().strip()
-        assert re.fullmatch(rf"pty /dev/pts/\d+ \(link {re.escape(str(link))}\)", first), first
-        listed = mono_client.run("list")
-        opened = mono_client.run("open", str(link), preload=modem_lines)
-        process.send_signal(signal.SIGTERM)
-        _, err = process.communicate(timeout=TIMEOUT_S)
+        with reaped(process):
+            assert process.stdout is not None
+            ready, _, _ = select.select([process.stdout], [], [], TIMEOUT_S)
+            assert ready, "serve printed nothing"
+            first = process.stdout.readline().strip()
+            assert re.fullmatch(rf"pty /dev/pts/\d+ \(link {re.escape(str(link))}\)", first), first
+            listed = mono_client.run("list")
+            opened = mono_client.run("open", str(link), preload=modem_lines)
+            process.send_signal(signal.SIGTERM)
+            _, err = process.communicate(timeout=TIMEOUT_S)
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
         left_behind = link.is_symlink()
         if left_behind:
             link.unlink()

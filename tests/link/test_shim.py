@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 from link_helpers import TIMEOUT_S, run_unprivileged, wait_until
+from waits import reaped
 
 from al5d_fw.cli import main
 from al5d_fw.link.shim import LIBRARY, ShimError, library_path, read_source
@@ -333,12 +334,8 @@ def _launch(cache: Path, *arguments: str, new_session: bool = False) -> subproce
 
 def _finish(process: subprocess.Popen[str]) -> tuple[str, str]:
     """Its stdout and stderr once it has ended (killed after :data:`TIMEOUT_S`)."""
-    try:
+    with reaped(process):
         return process.communicate(timeout=TIMEOUT_S)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
 
 
 def _script(tmp_path: Path, name: str, text: str) -> str:
@@ -390,7 +387,7 @@ def test_launch_attaches_to_a_running_serve(cache: Path, library: Path, tmp_path
         stderr=subprocess.PIPE,
         text=True,
     )
-    try:
+    with reaped(serve):
         wait_until(link.is_symlink, "serve's link")
         report = tmp_path / "report.json"
         program = [sys.executable, _script(tmp_path, "program.py", PROGRAM), str(report)]
@@ -403,10 +400,6 @@ def test_launch_attaches_to_a_running_serve(cache: Path, library: Path, tmp_path
         assert serve.poll() is None and link.is_symlink()
         serve.send_signal(signal.SIGINT)
         out, serve_err = _finish(serve)
-    finally:
-        if serve.poll() is None:
-            serve.kill()
-            serve.communicate()
     assert serve.returncode == 0, serve_err
     assert "host -> board: 3 bytes" in out and not link.is_symlink()
 

@@ -3,18 +3,17 @@ once more, a second loss or a task's own error failing the run, nothing left run
 
 from __future__ import annotations
 
-import contextlib
 import fcntl
 import os
 import pty
 import struct
 import sys
 import termios
-import time
 from pathlib import Path
 
 import parallel_tasks as pt
 import pytest
+from waits import children, wait_until
 
 from al5d_fw.parallel.backend import Parallel, default_jobs, open_backend
 from al5d_fw.parallel.dask_cluster import DaskCluster
@@ -23,18 +22,12 @@ from al5d_fw.parallel.processes import ProcessPool
 from al5d_fw.parallel.run import run_tasks
 from al5d_fw.parallel.task import Task, TaskFailedError, WorkerLostError
 
+REAPED_S = 5.0
+"""Seconds a stopped pool's workers may take to be reaped."""
+
 
 def squares(n: int) -> list[Task[int]]:
     return [Task(f"task {i}", pt.square, (i,)) for i in range(n)]
-
-
-def children() -> set[int]:
-    """This process's child processes (Linux: /proc/self/task/*/children)."""
-    found: set[int] = set()
-    for task in Path("/proc/self/task").iterdir():
-        with contextlib.suppress(FileNotFoundError):  # a thread that ended meanwhile
-            found |= {int(pid) for pid in (task / "children").read_text().split()}
-    return found
 
 
 def test_open_backend_picks_by_jobs_and_tasks() -> None:
@@ -78,7 +71,7 @@ def test_a_task_lost_twice_fails_the_run_naming_it() -> None:
         "chunk 4 of 4 (poses 3..3): its worker was lost 2 times "
         "(crashed (SIGKILL); crashed (SIGKILL)); the run has no result"
     )
-    assert _gone(children() - before)
+    _reaped(children() - before)
 
 
 def test_a_tasks_error_is_raised_as_itself_and_stops_the_workers() -> None:
@@ -88,7 +81,7 @@ def test_a_tasks_error_is_raised_as_itself_and_stops_the_workers() -> None:
         list(run_tasks(tasks, Parallel(jobs=2), progress=False))
     with pytest.raises(TaskFailedError, match="UnpicklableError: 1/2"):
         list(run_tasks([Task("t", pt.fail_unpicklable, (1,)), *squares(2)], Parallel(jobs=2)))
-    assert _gone(children() - before)
+    _reaped(children() - before)
 
 
 def test_in_process_raises_as_the_serial_code_does() -> None:
@@ -96,12 +89,10 @@ def test_in_process_raises_as_the_serial_code_does() -> None:
         list(run_tasks([Task("t", pt.fail, (3,))], Parallel(jobs=1)))
 
 
-def _gone(pids: set[int], wait_s: float = 5.0) -> bool:
-    """True once none of ``pids`` is a live child (they are reaped by threads)."""
-    deadline = time.monotonic() + wait_s
-    while pids & children() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return not pids & children()
+def _reaped(pids: set[int]) -> None:
+    """Wait until none of ``pids`` is a live child (threads reap them); fail after
+    REAPED_S."""
+    wait_until(lambda: not pids & children(), "the workers to be reaped", REAPED_S)
 
 
 def test_no_worker_outlives_its_pool() -> None:
@@ -109,7 +100,7 @@ def test_no_worker_outlives_its_pool() -> None:
     assert list(run_tasks(squares(6), Parallel(jobs=2), progress=False)) == [
         i * i for i in range(6)
     ]
-    assert _gone(children() - before)
+    _reaped(children() - before)
 
 
 def _drain(fd: int) -> bytes:

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from waits import children
 
 pytest_plugins = ["pytester"]
 
@@ -262,15 +263,6 @@ def test_the_plugin_can_be_turned_off(pytester: pytest.Pytester) -> None:
     pytester.runpytest_subprocess(*NO_CACHE).assert_outcomes(passed=1)
 
 
-def _children() -> set[int]:
-    """This process's child processes (Linux: /proc/self/task/*/children)."""
-    pids: set[int] = set()
-    for task in Path("/proc/self/task").iterdir():
-        with open(task / "children", encoding="ascii") as children:
-            pids.update(int(pid) for pid in children.read().split())
-    return pids
-
-
 SERVED_SUITE = """
 import json
 import os
@@ -311,7 +303,7 @@ def test_served_boards_leave_no_process_pty_link_or_port_behind(
     seen = tmp_path / "seen"
     seen.mkdir()
     monkeypatch.setenv("AL5D_SEEN", str(seen))
-    threads, children = set(threading.enumerate()), _children()
+    threads, before = set(threading.enumerate()), children()
     result = pytester.runpytest_inprocess(*NO_CACHE)
     result.assert_outcomes(failed=2, passed=1)
     records = {path.name: json.loads(path.read_text()) for path in seen.iterdir()}
@@ -328,7 +320,7 @@ def test_served_boards_leave_no_process_pty_link_or_port_behind(
     while set(threading.enumerate()) - threads and time.monotonic() < deadline:
         time.sleep(0.01)
     assert set(threading.enumerate()) - threads == set()
-    assert _children() == children
+    assert children() == before
 
 
 def test_the_plugin_serves_this_suite_too(al5d_served: object) -> None:

@@ -27,6 +27,7 @@ from view_helpers import (
     save_screenshot,
     wait_until,
 )
+from waits import reaped
 
 from al5d_fw.host.client import Client
 from al5d_fw.link import ServeOptions, Server
@@ -137,7 +138,7 @@ def test_view_plays_pauses_and_seeks_a_trace(browser: Any, tmp_path: Path) -> No
     trace = GOLDEN / "pick_and_place.trace"
     command = [sys.executable, "-m", "al5d_fw", "view", str(trace), "--view", "127.0.0.1:0"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with reaped(process):
         assert process.stdout is not None
         line = process.stdout.readline().strip()
         assert line.startswith("view http://127.0.0.1:"), line
@@ -170,9 +171,5 @@ def test_view_plays_pauses_and_seeks_a_trace(browser: Any, tmp_path: Path) -> No
         save_screenshot(browser, tmp_path, "live-view-trace.png")
         process.send_signal(signal.SIGINT)
         _, err = process.communicate(timeout=TIMEOUT_S)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
     assert process.returncode == 0, err
     assert "Traceback" not in err and "Ctrl-C stops" in err

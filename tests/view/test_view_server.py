@@ -21,6 +21,7 @@ from typing import Any
 
 import pytest
 from view_helpers import GOLDEN, ROOT, TIMEOUT_S, EventStream, wait_until
+from waits import reaped
 
 from al5d_fw.cli import main
 from al5d_fw.host.client import Client
@@ -261,7 +262,7 @@ def test_without_starlette_and_uvicorn_the_view_is_one_line_and_exit_2(
 def test_serve_with_a_view_stops_cleanly_on_sigterm() -> None:
     command = [sys.executable, "-m", "al5d_fw", "serve", "--tcp", "0", "--view", "0"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with reaped(process):
         assert process.stdout is not None
         lines = [process.stdout.readline().strip() for _ in range(2)]
         assert lines[0].startswith("tcp 127.0.0.1:")
@@ -270,10 +271,6 @@ def test_serve_with_a_view_stops_cleanly_on_sigterm() -> None:
         assert _get(url)[0] == 200
         process.send_signal(signal.SIGTERM)
         out, err = process.communicate(timeout=TIMEOUT_S)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
     assert process.returncode == 0, err
     assert "Traceback" not in err
     assert f"{lines[1]}: " in out and "states published" in out

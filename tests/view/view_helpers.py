@@ -9,9 +9,11 @@ import os
 import shutil
 import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from waits import TIMEOUT_S as TIMEOUT_S
+from waits import wait_until as wait_until
 
 from al5d_fw.analysis.servo import match_to_joint
 from al5d_fw.trace import TraceReader
@@ -19,16 +21,6 @@ from al5d_fw.trace import TraceReader
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "golden"
 DOCS_IMAGES = ROOT / "docs" / "images"
-TIMEOUT_S = 20.0
-
-
-def wait_until(condition: Callable[[], bool], what: str, timeout: float = TIMEOUT_S) -> None:
-    """Poll ``condition`` every 10 ms; fail after ``timeout`` seconds."""
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.01)
 
 
 class PwmHistory:

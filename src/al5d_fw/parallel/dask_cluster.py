@@ -19,6 +19,7 @@ import logging
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+from al5d_fw.parallel.backend import LOCAL
 from al5d_fw.parallel.task import (
     RETRIES,
     ClusterError,
@@ -67,7 +68,7 @@ class DaskCluster:
 
     def describe(self) -> str:
         """For messages."""
-        if self.address == "local":
+        if self.address == LOCAL:
             return f"a local dask cluster of {self.workers} workers"
         return f"the dask cluster at {self.address}"
 
@@ -77,7 +78,7 @@ class DaskCluster:
 
         target: Any = self.address
         try:
-            if self.address == "local":
+            if self.address == LOCAL:
                 with dask.config.set(
                     {
                         "distributed.scheduler.allowed-failures": 0,
@@ -106,7 +107,7 @@ class DaskCluster:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
-        if self._lost and self.address == "local":  # let the nannies' restarts finish first
+        if self._lost and self.address == LOCAL:  # let the nannies' restarts finish first
             with contextlib.suppress(Exception):
                 self._client.wait_for_workers(self.workers, timeout=RESTART_WAIT_S)
         self._stack.close()

@@ -13,8 +13,6 @@ class InProcess:
     """Runs tasks here, in order; what they open (:mod:`al5d_fw.parallel.resources`) is
     closed after the run."""
 
-    jobs = 1
-
     def describe(self) -> str:
         """For messages."""
         return "this process"

@@ -414,10 +414,11 @@ def run(args: argparse.Namespace) -> int:
     runs = plan_runs(paths, specs, args.traces, args.cc, args.c_timeout)
     tasks = [Task(run_.name(), run_one, (run_,), 1) for run_ in runs]
     started = time.perf_counter()
-    rows = list(run_tasks(tasks, parallel, desc="batch", unit="run", progress=not args.no_progress))
+    with open_backend(parallel, len(tasks)) as backend:
+        progress = not args.no_progress
+        rows = list(run_tasks(tasks, backend, desc="batch", unit="run", progress=progress))
     wall = time.perf_counter() - started
     sys.stdout.write(format_table(rows, wall))
     if args.json is not None:
-        backend = open_backend(parallel, len(tasks)).describe()
-        write_json(args.json, report_json(rows, backend, args.jobs, wall))
+        write_json(args.json, report_json(rows, backend.describe(), args.jobs, wall))
     return exit_status(rows)
